@@ -1,0 +1,83 @@
+"""Reading and writing design vectors (Eq. 10, deg) as JSON or TOML params files.
+
+Format: an object with key `x` holding the 16 numbers a1 b1 c1 d1 ... a4 b4 c4 d4 in degrees;
+optional keys `foot` ('toed' or 'flat') and `metrics` (ignored on reading), as written by
+`gaitopt optimize` into DIR/best.json.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .functions import PARAMETER_NAMES
+
+ALLOWED_KEYS = {"x", "foot", "metrics", "objective", "method", "seed", "verify", "names", "feasible"}
+
+
+def _read_mapping(path: Path) -> dict:
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise InputError(f"params: file '{path}' does not exist") from None
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError, OSError) as exc:
+        raise InputError(f"params: cannot read '{path}': {exc.__class__.__name__}") from None
+    if path.suffix.lower() == ".toml":
+        try:
+            return tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(f"params: '{path}' is not valid TOML ({exc})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"params: '{path}' is not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"params: '{path}' must hold an object with key 'x', not a {type(data).__name__}")
+    return data
+
+
+def design_from_mapping(data: dict, source: str = "params") -> np.ndarray:
+    """Validate a mapping's `x` into a finite (16,) float array, deg."""
+    unknown = set(data) - ALLOWED_KEYS
+    if unknown:
+        raise InputError(f"{source}: unknown key '{sorted(unknown)[0]}' (allowed: x, foot, metrics)")
+    if "x" not in data:
+        raise InputError(f"{source}: missing key 'x' (the 16 numbers a1 b1 c1 d1 ... a4 b4 c4 d4, deg)")
+    return design_vector(data["x"], f"{source}.x")
+
+
+def design_vector(values, field: str = "x") -> np.ndarray:
+    """Validate a sequence of 16 finite numbers (deg) into an array."""
+    if not isinstance(values, (list, tuple, np.ndarray)):
+        raise InputError(f"{field}: expected a list of 16 numbers, got {type(values).__name__}")
+    if len(values) != len(PARAMETER_NAMES):
+        raise InputError(f"{field}: expected 16 numbers (a1 b1 c1 d1 ... a4 b4 c4 d4), got {len(values)}")
+    out = []
+    for name, v in zip(PARAMETER_NAMES, values):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
+            raise InputError(f"{field}: {name} = {v!r} is not a number")
+        if not math.isfinite(float(v)):
+            raise InputError(f"{field}: {name} = {v} is not finite")
+        out.append(float(v))
+    return np.array(out)
+
+
+def load_params(path: str | Path) -> tuple[np.ndarray, dict]:
+    """Read a params file: (design vector (16,) deg, the whole mapping)."""
+    data = _read_mapping(Path(path))
+    return design_from_mapping(data), data
+
+
+def save_params(path: str | Path, x: np.ndarray, **extra) -> Path:
+    """Write a params file (JSON) atomically: temp file, then rename."""
+    path = Path(path)
+    payload = {"x": [float(v) for v in x], "names": list(PARAMETER_NAMES), **extra}
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(payload, indent=2, default=float) + "\n")
+    tmp.replace(path)
+    return path

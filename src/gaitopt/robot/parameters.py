@@ -1,0 +1,169 @@
+"""Physical parameters of the Kondo KHR-3HV and of the paper's feet.
+
+Lengths in metres, masses in kg, angles in degrees, torques in N*m (SI inside the model).
+
+Where the numbers come from:
+- link lengths, total mass, height, servo torque and speed: the manufacturer's published
+  KHR-3HV and KRS-2552RHV specifications, as collected in the project's DESIGN.md section 2;
+- leg link masses: DESIGN.md section 2 (open models of the robot);
+- foot outline, toe widths and torsion-spring stiffness: the reference paper, section 2.1;
+- torso, arm and head masses: calibrated here so that total mass and standing CoM height match
+  the published robot (CoM above the paper's 243 mm bound), see tests/test_model.py.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+DEG = math.pi / 180.0
+
+#: KRS-2552RHV peak torque 14.0 kgf*cm, in N*m.
+SERVO_TORQUE_LIMIT_NM = 14.0 * 9.80665 / 100.0
+#: KRS-2552RHV no-load speed 0.14 s per 60 deg, in rad/s.
+SERVO_SPEED_LIMIT_RAD_S = (60.0 * DEG) / 0.14
+
+
+@dataclass(frozen=True)
+class ServoParams:
+    """Position-servo model: a PD loop whose output saturates at the servo's peak torque."""
+
+    torque_limit_nm: float = SERVO_TORQUE_LIMIT_NM
+    speed_limit_rad_s: float = SERVO_SPEED_LIMIT_RAD_S
+    #: Proportional gain, N*m/rad: saturates at the torque limit for a 4 deg position error.
+    kp_nm_per_rad: float = 20.0
+    #: Velocity gain, N*m*s/rad = torque limit / no-load speed (the DC motor's back-EMF slope).
+    kv_nms_per_rad: float = SERVO_TORQUE_LIMIT_NM / SERVO_SPEED_LIMIT_RAD_S
+    #: Reflected rotor inertia of the geared servo, kg*m^2 (an estimate; also steadies the integrator).
+    armature_kgm2: float = 2.0e-4
+    #: Passive joint friction, N*m.
+    frictionloss_nm: float = 0.005
+
+
+@dataclass(frozen=True)
+class FootParams:
+    """Parametric foot: a rigid heel plate and, for the toed foot, toes with two pitch hinges each.
+
+    The paper's foot: 123 mm x 78 mm, heel 95 mm, big toe 22 mm wide, four lesser toes 12 mm wide,
+    torsion springs 0.52 N*mm/deg (big toe) and 0.26 N*mm/deg (lesser toes) at rest angle 0.
+    """
+
+    length_m: float = 0.123
+    width_m: float = 0.078
+    heel_length_m: float = 0.095
+    #: Distance from the heel's back edge to the ankle axis, m.
+    ankle_from_heel_back_m: float = 0.040
+    sole_thickness_m: float = 0.004
+    #: Toe widths from the medial (inner) side outwards, m; empty for a flat foot.
+    toe_widths_m: tuple[float, ...] = (0.022, 0.012, 0.012, 0.012, 0.012)
+    #: Hinges per toe (proximal, distal), all about the foot's pitch axis.
+    joints_per_toe: int = 2
+    big_toe_stiffness_nmm_per_deg: float = 0.52
+    lesser_toe_stiffness_nmm_per_deg: float = 0.26
+    #: Toe joint range, deg; positive bends the toe up (dorsiflexion).
+    toe_range_deg: tuple[float, float] = (-10.0, 70.0)
+    toe_damping_nms_per_rad: float = 2.0e-4
+    #: Regularising inertia of each toe hinge, kg*m^2 (toe segments weigh about a gram).
+    toe_armature_kgm2: float = 1.0e-6
+    heel_mass_kg: float = 0.030
+    toe_mass_kg: float = 0.010
+    rigid: bool = False
+
+    @property
+    def toe_length_m(self) -> float:
+        """Length of the toes in front of the heel, m."""
+        return self.length_m - self.heel_length_m
+
+    @property
+    def has_toes(self) -> bool:
+        """True when the foot has jointed toes."""
+        return not self.rigid and len(self.toe_widths_m) > 0
+
+    def toe_stiffness_nm_per_rad(self, toe_index: int) -> float:
+        """Torsion-spring stiffness of toe `toe_index` (0 = big toe), N*m/rad."""
+        nmm_per_deg = (
+            self.big_toe_stiffness_nmm_per_deg if toe_index == 0 else self.lesser_toe_stiffness_nmm_per_deg
+        )
+        return nmm_per_deg * 1e-3 / DEG
+
+
+def toed_foot() -> FootParams:
+    """The paper's human-like foot: heel plus five toes, 10 DOF."""
+    return FootParams()
+
+
+def flat_foot() -> FootParams:
+    """A rigid plate of the same 123 mm x 78 mm outline, no toe joints."""
+    return FootParams(rigid=True)
+
+
+FOOT_VARIANTS = {"toed": toed_foot, "flat": flat_foot}
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """KHR-3HV body: link lengths (m), masses (kg) and joint ranges (deg)."""
+
+    #: Height of the hip-roll axis above the sole when standing, m (DESIGN.md: hip pitch ~190-194 mm).
+    hip_roll_height_m: float = 0.234
+    hip_roll_half_spacing_m: float = 0.0217
+    hip_roll_to_pitch_m: float = 0.040
+    hip_roll_to_pitch_lateral_m: float = 0.022
+    thigh_length_m: float = 0.065
+    shank_length_m: float = 0.065
+    ankle_pitch_to_roll_m: float = 0.040
+    ankle_roll_height_m: float = 0.024
+    shoulder_height_m: float = 0.330
+    shoulder_half_spacing_m: float = 0.070
+    upper_arm_length_m: float = 0.060
+    forearm_length_m: float = 0.070
+    head_top_m: float = 0.401
+
+    torso_mass_kg: float = 0.720
+    #: Torso CoM above the hip-roll axis, m (battery and controller sit high in the chest).
+    torso_com_above_hip_m: float = 0.110
+    head_mass_kg: float = 0.050
+    shoulder_mass_kg: float = 0.040
+    upper_arm_mass_kg: float = 0.045
+    forearm_mass_kg: float = 0.035
+    hip_mass_kg: float = 0.030
+    thigh_mass_kg: float = 0.080
+    shank_mass_kg: float = 0.055
+    ankle_mass_kg: float = 0.060
+
+    #: Joint ranges, deg (within the servo's 270 deg span, narrowed by the links' mechanical stops).
+    joint_range_deg: dict = field(
+        default_factory=lambda: {
+            "hip_roll": (-45.0, 45.0),
+            "hip_pitch": (-90.0, 110.0),
+            "knee_pitch": (-5.0, 140.0),
+            "ankle_pitch": (-90.0, 90.0),
+            "ankle_roll": (-45.0, 45.0),
+            "shoulder_pitch": (-135.0, 135.0),
+            "shoulder_roll": (-20.0, 135.0),
+            "elbow_pitch": (-135.0, 135.0),
+            "head_yaw": (-90.0, 90.0),
+        }
+    )
+    #: Fixed pose of arms and head during a walk, deg.
+    arm_pose_deg: dict = field(
+        default_factory=lambda: {"shoulder_pitch": 0.0, "shoulder_roll": 5.0, "elbow_pitch": 0.0, "head_yaw": 0.0}
+    )
+    servo: ServoParams = field(default_factory=ServoParams)
+    foot: FootParams = field(default_factory=toed_foot)
+
+    def with_foot(self, foot: FootParams) -> "RobotParams":
+        """A copy with another foot."""
+        return replace(self, foot=foot)
+
+
+LEG_JOINTS = ("hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch", "ankle_roll")
+ARM_JOINTS = ("shoulder_pitch", "shoulder_roll", "elbow_pitch")
+SIDES = ("left", "right")
+
+
+def servo_joint_names() -> tuple[str, ...]:
+    """The 17 servo joints in actuator order: left leg, right leg, left arm, right arm, head."""
+    legs = tuple(f"{side}_{j}" for side in SIDES for j in LEG_JOINTS)
+    arms = tuple(f"{side}_{j}" for side in SIDES for j in ARM_JOINTS)
+    return legs + arms + ("head_yaw",)
