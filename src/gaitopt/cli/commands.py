@@ -1,5 +1,217 @@
-"""Sub-commands beyond model and walk (registered onto the main parser)."""
+"""Sub-commands beyond model and walk: optimize (and verify, report, video, view when present)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from ..errors import InputError
+
+#: The paper's optimum (section 4): X_f, Z_f, R_f in mm, mm, deg.
+PAPER = {"lateral_mm": 0.044, "forward_mm": 177.96, "yaw_deg": 1.203, "com_height_mm": None}
 
 
 def register(sub) -> None:
     """Add the optimization, verification and report sub-commands."""
+    p = sub.add_parser("optimize", help="optimize a gait; resumes when DIR already holds a run")
+    p.add_argument("--method", choices=("sao", "de", "cmaes", "random"), default=None)
+    p.add_argument("--budget", type=str, default=None, help="simulations to spend (default 1000)")
+    p.add_argument("--seed", type=str, default=None)
+    p.add_argument("--workers", type=str, default=None, help="N processes, 'serial' or 'threads:N' (default: the cores)")
+    p.add_argument("--scheduler", type=str, default=None, help="Dask: local:N or tcp://HOST:PORT")
+    p.add_argument("--foot", choices=("toed", "flat"), default=None)
+    p.add_argument("--config", metavar="FILE.toml", default=None)
+    p.add_argument("--max-slip", type=str, default=None, metavar="MM", help="slip constraint, mm (0: off)")
+    p.add_argument("--robust", type=str, default=None, metavar="K", help="score by K perturbed simulations")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--force", action="store_true", help="resume DIR even if its config differs")
+    p.add_argument("--no-report", action="store_true")
+    p.add_argument("--no-verify", action="store_true")
+    p.add_argument("--json", action="store_true", help="last line: one JSON object")
+    p.set_defaults(func=cmd_optimize)
+
+
+def _number(name: str, text: str | None, kind=int):
+    if text is None:
+        return None
+    try:
+        value = kind(text)
+    except ValueError:
+        raise InputError(f"{name}: '{text}' is not a {'whole number' if kind is int else 'number'}") from None
+    if isinstance(value, float) and not math.isfinite(value):
+        raise InputError(f"{name}: {text} is not finite")
+    return value
+
+
+def _check_out_dir(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise InputError(f"out: '{out}' exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"out: cannot create '{out}': {exc.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise InputError(f"out: '{out}' is not writable")
+    probe = out / ".write-test"
+    try:
+        probe.write_bytes(b"0" * 4096)
+        probe.unlink()
+    except OSError as exc:
+        raise InputError(f"out: cannot write in '{out}': {exc.strerror}") from None
+
+
+def build_problem(config):
+    """The GaitProblem of a run config."""
+    from ..problem.problem import GaitProblem
+
+    b = config.bounds_array()
+    return GaitProblem(
+        foot=config.foot, settings=config.simulation, lower=tuple(float(v) for v in b[:, 0]),
+        upper=tuple(float(v) for v in b[:, 1]), max_slip_mm=config.max_slip_mm or None,
+    )
+
+
+def _resume_or_start(store, config, force: bool) -> bool:
+    """Record the config in a new run, or check it against the stored one. True when resuming."""
+    from .. import __version__
+    from ..config import to_dict
+
+    info = store.info()
+    if "config" not in info:
+        store.set_info(config=to_dict(config), identity=config.identity(), code_version=__version__,
+                       seed=config.seed, method=config.method, created=time.time())
+        return False
+    stored = info.get("identity", {})
+    if stored != config.identity() and not force:
+        diff = sorted(k for k in set(stored) | set(config.identity()) if stored.get(k) != config.identity().get(k))
+        raise InputError(f"out: the run in this directory was made with a different config ({', '.join(diff)} differ); "
+                         "use a new --out, or --force to resume it anyway")
+    store.set_info(config=to_dict(config), resumed=time.time())
+    return True
+
+
+def _table(metrics: dict, feasible: bool) -> str:
+    rows = [("X_f lateral", "lateral_mm", "mm"), ("Z_f forward", "forward_mm", "mm"), ("R_f yaw", "yaw_deg", "deg"),
+            ("Y_f CoM height", "com_height_mm", "mm")]
+    lines = [f"{'':16} {'gaitopt':>10} {'paper':>10}", f"{'-' * 16} {'-' * 10} {'-' * 10}"]
+    for label, key, unit in rows:
+        paper = PAPER.get(key)
+        ours = metrics.get(key, math.nan)
+        lines.append(f"{label:16} {ours:10.3f} {('%.3f' % paper) if paper is not None else '-':>10}  {unit}")
+    lines.append(f"{'feasible':16} {str(feasible):>10} {'True':>10}")
+    lines.append(f"{'foot slip':16} {metrics.get('slip_mm', math.nan):10.1f} {'-':>10}  mm")
+    return "\n".join(lines)
+
+
+def cmd_optimize(args) -> int:
+    """`gaitopt optimize`: run (or resume) an optimization into DIR."""
+    from ..config import load_config
+    from ..executors import make_executor, parse_workers
+    from ..gait.params_io import save_params
+    from ..optimizers.minimize import minimize
+    from ..storage.rundb import RunDatabase
+
+    overrides = {
+        "method": args.method,
+        "budget": _number("budget", args.budget),
+        "seed": _number("seed", args.seed),
+        "foot": args.foot,
+        "workers": args.workers,
+        "scheduler": args.scheduler,
+        "max_slip_mm": _number("max-slip", args.max_slip, float),
+        "robust": _number("robust", args.robust),
+    }
+    config = load_config(args.config, overrides)
+    workers = None if config.workers == "auto" else config.workers
+    parse_workers(workers)  # validate before anything is written
+    out = Path(args.out)
+    _check_out_dir(out)
+    problem = build_problem(config)
+    store = RunDatabase.in_directory(out)
+    try:
+        resumed = _resume_or_start(store, config, args.force)
+        done_before = store.count("ok") + store.count("failed")
+        executor = make_executor(workers, config.scheduler or None)
+        bar = _progress_bar(config.budget, done_before, quiet=args.json)
+        try:
+            result = minimize(problem, method=config.method, budget=config.budget, seed=config.seed,
+                              executor=executor, store=store, callback=bar.update, options=config.method_options())
+        except KeyboardInterrupt:
+            bar.close()
+            cmd = " ".join(shlex.quote(a) for a in sys.argv)
+            print(f"\ninterrupted: {store.count('ok') + store.count('failed')} simulations are stored in {out / 'run.db'}; "
+                  f"resume with: {cmd}", file=sys.stderr)
+            return 130
+        finally:
+            executor.shutdown(wait=False, cancel_futures=True)
+        bar.close()
+        save_params(out / "best.json", result.x, foot=config.foot, method=config.method, seed=config.seed,
+                    objective=result.fun, feasible=result.feasible,
+                    metrics={k: v for k, v in result.metrics.items() if isinstance(v, (int, float, bool, str))})
+        summary = {
+            "method": config.method, "nfev": result.nfev, "feasible": result.feasible,
+            "forward_mm": result.metrics.get("forward_mm"), "lateral_mm": result.metrics.get("lateral_mm"),
+            "yaw_deg": result.metrics.get("yaw_deg"), "com_height_mm": result.metrics.get("com_height_mm"),
+            "objective": result.fun, "slip_mm": result.metrics.get("slip_mm"), "wall_s": round(result.wall_s, 2),
+            "resumed": resumed,
+        }
+        extra = _after_run(args, config, out, result)
+        summary.update(extra)
+        store.set_info(summary=summary)
+    finally:
+        store.close()
+    if not args.json:
+        print(f"\n{config.method} on the {config.foot} foot: {result.nfev} simulations, {result.wall_s:.1f} s")
+        print(_table(result.metrics, result.feasible))
+        for key, value in extra.items():
+            print(f"{key}: {value}")
+        print(f"best design: {out / 'best.json'}")
+    else:
+        from .main import print_json
+
+        print_json(summary)
+    return 0
+
+
+def _after_run(args, config, out: Path, result) -> dict:
+    """Verification and report, where those parts are installed."""
+    extra: dict = {}
+    try:
+        from ..verify import verify_design
+    except ImportError:
+        verify_design = None
+    if verify_design is not None and not args.no_verify and result.feasible:
+        v = verify_design(result.x, config.foot, config.simulation, samples=config.verify.samples, seed=config.verify.seed)
+        (out / "verify.json").write_text(json.dumps(v, indent=2, default=float))
+        extra["verified_feasible_rate"] = v["feasible_rate"]
+        extra["verdict"] = v["verdict"]
+    try:
+        from ..report.html import write_report
+    except ImportError:
+        write_report = None
+    if write_report is not None and not args.no_report:
+        extra["report"] = str(write_report(out))
+    return extra
+
+
+class _progress_bar:
+    """tqdm bar: simulations done, best feasible forward distance, ETA."""
+
+    def __init__(self, total: int, initial: int, quiet: bool):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, initial=min(initial, total), unit="sim", file=sys.stderr, disable=quiet,
+                        dynamic_ncols=True, smoothing=0.1)
+
+    def update(self, progress) -> None:
+        self.bar.n = progress.nfev
+        best = progress.best_forward_mm
+        self.bar.set_postfix_str(f"best feasible Z_f {best:.1f} mm" if math.isfinite(best) else "no feasible gait yet")
+
+    def close(self) -> None:
+        self.bar.close()

@@ -1,0 +1,251 @@
+"""Run configuration: TOML file -> validated frozen dataclasses; command-line flags override it.
+
+Every option of a run lives here (see `docs/config.md` for an annotated example). Unknown keys,
+wrong types, non-finite numbers and out-of-range values raise `InputError` with one line that
+names the field, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .gait.functions import PARAMETER_NAMES
+from .optimizers.baselines import CmaesOptions, DeOptions, RandomOptions
+from .optimizers.minimize import METHODS
+from .optimizers.sao import SaoOptions
+from .optimizers.surrogate import SurrogateOptions
+from .problem.defaults import DEFAULT_BOUNDS
+from .robot.model import FOOT_NAMES
+from .simulation.walk import SimSettings
+
+#: Default simulation budget of `gaitopt optimize` (chosen so the demo fits in minutes on 2 cores).
+DEFAULT_BUDGET = 1000
+MAX_BUDGET = 1_000_000
+
+
+@dataclass(frozen=True)
+class VerifyOptions:
+    """Verification of the best gait: perturbed re-simulations drawn with a fixed seed."""
+
+    samples: int = 20
+    seed: int = 12345
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything that defines an optimization run."""
+
+    method: str = "sao"
+    budget: int = DEFAULT_BUDGET
+    seed: int = 0
+    foot: str = "toed"
+    #: Local workers: a count, "serial" or "threads:N".
+    workers: str = "auto"
+    #: Dask scheduler: "" (none), "local:N" or "tcp://HOST:PORT".
+    scheduler: str = ""
+    #: Slip constraint, mm; 0 turns it off.
+    max_slip_mm: float = 0.0
+    #: Robust scoring: K perturbed simulations per candidate (0: plain objective).
+    robust: int = 0
+    #: Quantile of the K perturbed objectives used as the score (1.0: the worst).
+    robust_quantile: float = 1.0
+    #: Per-variable bounds overrides, deg: name -> [low, high].
+    bounds: dict = field(default_factory=dict)
+    simulation: SimSettings = field(default_factory=SimSettings)
+    sao: SaoOptions = field(default_factory=SaoOptions)
+    de: DeOptions = field(default_factory=DeOptions)
+    cmaes: CmaesOptions = field(default_factory=CmaesOptions)
+    random: RandomOptions = field(default_factory=RandomOptions)
+    verify: VerifyOptions = field(default_factory=VerifyOptions)
+
+    def bounds_array(self) -> np.ndarray:
+        """(16, 2) bounds with the overrides applied, deg."""
+        b = DEFAULT_BOUNDS.copy()
+        for name, (lo, hi) in self.bounds.items():
+            b[PARAMETER_NAMES.index(name)] = (lo, hi)
+        return b
+
+    def method_options(self):
+        """The options dataclass of the chosen method."""
+        return getattr(self, self.method)
+
+    def identity(self) -> dict:
+        """The parts of the config that make a run what it is (a resume must match them)."""
+        d = to_dict(self)
+        for key in ("workers", "scheduler", "budget", "verify"):
+            d.pop(key, None)
+        return d
+
+
+#: Allowed numeric ranges, by dotted field name: (low, high), inclusive.
+RANGES = {
+    "budget": (1, MAX_BUDGET),
+    "seed": (0, 2**32 - 1),
+    "max_slip_mm": (0.0, 1e4),
+    "robust": (0, 100),
+    "robust_quantile": (0.0, 1.0),
+    "simulation.timestep_s": (1e-5, 0.005),
+    "simulation.floor_friction": (1e-3, 3.0),
+    "simulation.iterations": (1, 1000),
+    "simulation.join_s": (1e-3, 1.5),
+    "simulation.duration_s": (4.8, 4.8),
+    "simulation.sample_s": (0.02, 0.02),
+    "sao.initial_fraction": (0.0, 1.0),
+    "sao.min_initial": (1, MAX_BUDGET),
+    "sao.near_centre_fraction": (0.0, 1.0),
+    "sao.near_centre_scale": (1e-3, 1.0),
+    "sao.batch_size": (1, 4096),
+    "sao.local_points": (0, 4096),
+    "sao.local_radius": (1e-4, 1.0),
+    "sao.kappa": (0.0, 100.0),
+    "sao.de_popsize": (2, 1000),
+    "sao.de_maxiter": (1, 100000),
+    "sao.surrogate.n_models": (1, 64),
+    "sao.surrogate.alpha": (0.0, 10.0),
+    "sao.surrogate.first_epochs": (1, 100000),
+    "sao.surrogate.refit_epochs": (1, 100000),
+    "sao.surrogate.learning_rate": (1e-6, 1.0),
+    "de.popsize": (2, 1000),
+    "de.recombination": (0.0, 1.0),
+    "cmaes.sigma0": (1e-4, 1.0),
+    "cmaes.popsize": (0, 10000),
+    "random.batch_size": (1, 4096),
+    "verify.samples": (0, 100000),
+    "verify.seed": (0, 2**32 - 1),
+}
+CHOICES = {
+    "method": METHODS,
+    "foot": FOOT_NAMES,
+    "simulation.integrator": ("euler", "implicitfast", "implicit", "rk4"),
+    "simulation.cone": ("pyramidal", "elliptic"),
+    "de.strategy": ("best1bin", "rand1bin", "currenttobest1bin", "best2bin", "rand2bin"),
+}
+
+
+def _check_number(path: str, value, kind: type):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"config: {path} = {value!r} must be a {'whole number' if kind is int else 'number'}")
+    if kind is int and not float(value).is_integer():
+        raise InputError(f"config: {path} = {value!r} must be a whole number")
+    if not math.isfinite(float(value)):
+        raise InputError(f"config: {path} = {value} is not finite")
+    if path in RANGES:
+        lo, hi = RANGES[path]
+        if not lo <= value <= hi:
+            raise InputError(f"config: {path} = {value} is outside the allowed range [{lo}, {hi}]")
+    return kind(value)
+
+
+def _coerce(path: str, value, default):
+    if dataclasses.is_dataclass(default):
+        if not isinstance(value, dict):
+            raise InputError(f"config: [{path}] must be a table, not {type(value).__name__}")
+        return _build(type(default), value, path, default)
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise InputError(f"config: {path} = {value!r} must be true or false")
+        return value
+    if isinstance(default, int):
+        return _check_number(path, value, int)
+    if isinstance(default, float):
+        return _check_number(path, value, float)
+    if isinstance(default, str):
+        if path == "workers" and isinstance(value, int) and not isinstance(value, bool):
+            value = str(value)
+        if not isinstance(value, str):
+            raise InputError(f"config: {path} = {value!r} must be a string")
+        if path in CHOICES and value not in CHOICES[path]:
+            raise InputError(f"config: {path} = '{value}' is not one of {', '.join(CHOICES[path])}")
+        return value
+    if isinstance(default, tuple):
+        if not isinstance(value, (list, tuple)) or len(value) != len(default):
+            raise InputError(f"config: {path} = {value!r} must be a list of {len(default)} numbers")
+        return tuple(_check_number(f"{path}[{i}]", v, type(d)) for i, (v, d) in enumerate(zip(value, default)))
+    raise InputError(f"config: {path} has an unsupported type")
+
+
+def _build(cls, mapping: dict, prefix: str = "", base=None):
+    base = base if base is not None else cls()
+    names = {f.name for f in dataclasses.fields(cls)}
+    values = {}
+    for key, value in mapping.items():
+        path = f"{prefix}.{key}" if prefix else key
+        if key not in names:
+            raise InputError(f"config: unknown key '{path}' (allowed: {', '.join(sorted(names))})")
+        default = getattr(base, key)
+        if path == "bounds":
+            values[key] = _bounds(value)
+        else:
+            values[key] = _coerce(path, value, default)
+    try:
+        return dataclasses.replace(base, **values)
+    except ValueError as exc:  # a dataclass's own cross-field check
+        raise InputError(f"config: {prefix or 'run'}: {exc}") from None
+
+
+def _bounds(value) -> dict:
+    if not isinstance(value, dict):
+        raise InputError("config: [bounds] must be a table of name = [low, high]")
+    out = {}
+    for name, pair in value.items():
+        if name not in PARAMETER_NAMES:
+            raise InputError(f"config: unknown key 'bounds.{name}' (allowed: {', '.join(PARAMETER_NAMES)})")
+        if not isinstance(pair, (list, tuple)) or len(pair) != 2:
+            raise InputError(f"config: bounds.{name} = {pair!r} must be [low, high]")
+        lo, hi = (_check_number(f"bounds.{name}", v, float) for v in pair)
+        if not -180.0 <= lo < hi <= 180.0:
+            raise InputError(f"config: bounds.{name} = [{lo}, {hi}] must satisfy -180 <= low < high <= 180 deg")
+        out[name] = (lo, hi)
+    return out
+
+
+def load_config(path: str | Path | None = None, overrides: dict | None = None) -> RunConfig:
+    """Read a TOML config (or the defaults) and apply command-line overrides (dotted names)."""
+    data: dict = {}
+    if path is not None:
+        p = Path(path)
+        try:
+            text = p.read_text()
+        except FileNotFoundError:
+            raise InputError(f"config: file '{p}' does not exist") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError(f"config: cannot read '{p}': {exc.__class__.__name__}") from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(f"config: '{p}' is not valid TOML ({exc})") from None
+    for dotted, value in (overrides or {}).items():
+        if value is None:
+            continue
+        target = data
+        *parents, leaf = dotted.split(".")
+        for part in parents:
+            target = target.setdefault(part, {})
+        target[leaf] = value
+    return _build(RunConfig, data)
+
+
+def to_dict(obj) -> dict:
+    """A config as plain JSON-ready data."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple):
+        return [to_dict(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: to_dict(v) for k, v in obj.items()}
+    return obj
+
+
+def from_dict(data: dict) -> RunConfig:
+    """Inverse of `to_dict` (for a config stored in a run database)."""
+    return _build(RunConfig, data)
+
+
+_ = SurrogateOptions  # referenced through SaoOptions.surrogate

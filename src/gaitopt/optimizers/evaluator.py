@@ -1,0 +1,184 @@
+"""Budgeted, memoised, stored evaluation of design batches through an executor.
+
+Every optimizer asks for whole batches and gets results back in the order it asked, so a run
+is reproducible whatever the worker count (synchronous batches in a fixed order). A design
+already stored (or seen in this run) is answered from memory and costs no budget. A row left
+`running` by a crash is simulated again when the resumed optimizer proposes it again, which it
+does: methods are deterministic given the seed and the earlier results.
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import Executor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..problem.problem import Problem, evaluate_task
+from ..storage.rundb import RunDatabase, design_hash
+
+#: Times a batch is re-sent after its worker pool broke (a worker process died).
+POOL_RETRIES = 2
+
+
+class BudgetExhausted(Exception):
+    """Raised when the simulation budget is spent; what fitted in the budget was evaluated."""
+
+
+@dataclass
+class Evaluation:
+    """One evaluated design: x (problem units), F, feasibility and every metric."""
+
+    x: np.ndarray
+    objective: float
+    feasible: bool
+    metrics: dict
+    seq: int
+    status: str = "ok"
+    cached: bool = False
+
+
+@dataclass
+class Progress:
+    """What a progress callback is told after each batch."""
+
+    nfev: int
+    budget: int
+    best_objective: float
+    best_forward_mm: float
+    best_feasible: bool
+    batch: list = field(default_factory=list)
+
+
+class Evaluator:
+    """Evaluates batches of designs within a budget, through an executor, into a run database."""
+
+    def __init__(self, problem: Problem, budget: int, executor: Executor, store: RunDatabase | None = None,
+                 callback=None):
+        if budget < 1:
+            raise ValueError(f"budget: {budget} must be at least 1")
+        self.problem = problem
+        self.budget = int(budget)
+        self.executor = executor
+        self.store = store
+        self.callback = callback
+        self._memory: dict[str, Evaluation] = {}
+        self._order: list[Evaluation] = []
+        if store is not None:
+            for row in store.rows():
+                if row.status != "running":
+                    ev = Evaluation(row.x, row.objective, row.feasible, row.metrics, row.seq, row.status, cached=True)
+                    self._memory[design_hash(row.x)] = ev
+        self._next_seq = 0 if store is None else store.count()
+
+    @property
+    def nfev(self) -> int:
+        """Distinct simulations recorded for this run (stored rows, or this run's in memory)."""
+        return self.store.count() if self.store is not None else len(self._memory)
+
+    @property
+    def remaining(self) -> int:
+        """Simulations left in the budget."""
+        return max(self.budget - self.nfev, 0)
+
+    def evaluations(self) -> list[Evaluation]:
+        """All finished evaluations of the run, in the order they were proposed."""
+        return sorted(self._memory.values(), key=lambda e: e.seq)
+
+    def best(self) -> Evaluation | None:
+        """Best feasible evaluation, else the best of all; None before any."""
+        evs = [e for e in self._memory.values() if math.isfinite(e.objective)]
+        if not evs:
+            return None
+        feasible = [e for e in evs if e.feasible]
+        return min(feasible or evs, key=lambda e: (e.objective, e.seq))
+
+    def evaluate(self, X, tag: str | list[str] = "") -> list[Evaluation]:
+        """Evaluate the rows of X (problem units); raises BudgetExhausted once the budget is spent.
+
+        `tag` (one for all, or one per row) records which part of a method proposed each design.
+        """
+        X = [np.asarray(x, dtype=float) for x in X]
+        tags = [tag] * len(X) if isinstance(tag, str) else list(tag)
+        out: list[Evaluation | None] = [None] * len(X)
+        pending: list[tuple[int, int, np.ndarray]] = []  # (index in X, seq, x)
+        planned: dict[str, int] = {}
+        exhausted = False
+        used = self.nfev
+        new_rows = 0
+        for i, x in enumerate(X):
+            h = design_hash(x)
+            if h in self._memory:
+                out[i] = self._memory[h]
+                continue
+            if h in planned:  # the same design twice in one batch: simulate once
+                continue
+            row = self.store.lookup(x) if self.store is not None else None
+            if row is not None and row.status == "running":
+                seq = row.seq  # left by a crash: simulate again under the same row
+            else:
+                if used + new_rows >= self.budget:
+                    exhausted = True
+                    break
+                new_rows += 1
+                if self.store is not None:
+                    seq = self.store.insert_running(x, tags[i])
+                else:
+                    seq = self._next_seq
+                self._next_seq = max(self._next_seq, seq + 1)
+            planned[h] = seq
+            pending.append((i, seq, x))
+        outcomes = self._run([x for _, _, x in pending])
+        for (i, seq, x), outcome in zip(pending, outcomes):
+            ev = Evaluation(x=x, objective=float(outcome.get("objective", math.inf)),
+                            feasible=bool(outcome.get("feasible", False)), metrics=outcome, seq=seq,
+                            status=outcome.get("status", "ok"))
+            if self.store is not None:
+                self.store.finish(seq, outcome)
+            self._memory[design_hash(x)] = ev
+        for i, x in enumerate(X):
+            if out[i] is None and design_hash(x) in self._memory:
+                out[i] = self._memory[design_hash(x)]
+        if self.callback is not None and pending:
+            self.callback(self.progress([self._memory[design_hash(x)] for _, _, x in pending]))
+        if exhausted or (self.remaining == 0 and any(o is None for o in out)):
+            raise BudgetExhausted(f"budget of {self.budget} simulations spent")
+        return out  # type: ignore[return-value]
+
+    def progress(self, batch=()) -> Progress:
+        """Current progress summary."""
+        best = self.best()
+        return Progress(
+            nfev=self.nfev,
+            budget=self.budget,
+            best_objective=best.objective if best else math.inf,
+            best_forward_mm=float(best.metrics.get("forward_mm", math.nan)) if best and best.feasible else math.nan,
+            best_feasible=bool(best and best.feasible),
+            batch=list(batch),
+        )
+
+    def _run(self, xs: list[np.ndarray]) -> list[dict]:
+        """Outcomes of xs, in order, through the executor (retrying after a broken process pool)."""
+        if not xs:
+            return []
+        batch = getattr(self.executor, "evaluate_batch", None)
+        if batch is not None:
+            return batch(self.problem, xs)
+        for attempt in range(POOL_RETRIES + 1):
+            futures = [self.executor.submit(evaluate_task, self.problem, x) for x in xs]
+            try:
+                return [f.result() for f in futures]
+            except BrokenProcessPool:
+                if attempt == POOL_RETRIES:
+                    raise
+                self._replace_broken_pool()
+        raise AssertionError("unreachable")
+
+    def _replace_broken_pool(self) -> None:
+        from ..executors import process_pool
+
+        workers = getattr(self.executor, "_max_workers", 1)
+        self.executor.shutdown(wait=False, cancel_futures=True)
+        self.executor = process_pool(workers)

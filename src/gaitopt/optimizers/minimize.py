@@ -1,0 +1,92 @@
+"""One entry point for every method: `minimize(problem, method=..., budget=..., seed=...)`."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..executors import SerialExecutor
+from ..problem.problem import FunctionProblem, Problem
+from ..storage.rundb import RunDatabase
+from .baselines import CmaesOptions, DeOptions, RandomOptions, run_cmaes, run_de, run_random
+from .evaluator import Evaluator
+from .sao import SaoOptions, run_sao
+
+METHODS = ("sao", "de", "cmaes", "random")
+_OPTION_TYPES = {"sao": SaoOptions, "de": DeOptions, "cmaes": CmaesOptions, "random": RandomOptions}
+
+
+@dataclass
+class Result:
+    """Outcome of `minimize`: the best design and how the run got there."""
+
+    #: Best design found (feasible if any was), in problem units (deg for the gait).
+    x: np.ndarray
+    #: Its objective F.
+    fun: float
+    #: Every metric of that design.
+    metrics: dict
+    #: Real simulations run for this result (rows of the run database).
+    nfev: int
+    #: Best feasible F after each simulation, in the order they were proposed (inf before the first).
+    history: np.ndarray
+    #: Whether x satisfies every constraint.
+    feasible: bool
+    method: str = ""
+    seed: int = 0
+    wall_s: float = 0.0
+    timings: dict = field(default_factory=dict)
+
+
+def best_feasible_history(evaluations) -> np.ndarray:
+    """Running minimum of feasible objectives, one entry per simulation (inf until the first)."""
+    best = math.inf
+    out = []
+    for e in evaluations:
+        if e.feasible and e.objective < best:
+            best = e.objective
+        out.append(best)
+    return np.array(out, dtype=float)
+
+
+def minimize(problem, method: str = "sao", budget: int = 200, seed: int = 0, executor=None,
+             store: RunDatabase | None = None, callback=None, bounds=None, options=None) -> Result:
+    """Minimise `problem` (a Problem, or a callable f(x) -> float with `bounds`) within `budget` simulations.
+
+    `executor` is any concurrent.futures.Executor (default: in this process); `store` a
+    RunDatabase that keeps every simulation and lets an interrupted run resume; `callback`
+    is called with a Progress after each batch; `options` the method's options dataclass.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method: '{method}' is not one of {', '.join(METHODS)}")
+    if not isinstance(budget, (int, np.integer)) or budget < 1:
+        raise ValueError(f"budget: {budget!r} must be a whole number >= 1")
+    if not isinstance(problem, Problem):
+        if not callable(problem) or bounds is None:
+            raise ValueError("problem: expected a Problem, or a callable f(x) -> float together with bounds=")
+        problem = FunctionProblem(problem, bounds)
+    if options is None:
+        options = _OPTION_TYPES[method]()
+    elif not isinstance(options, _OPTION_TYPES[method]):
+        raise ValueError(f"options: expected {_OPTION_TYPES[method].__name__} for method '{method}'")
+    evaluator = Evaluator(problem, int(budget), executor or SerialExecutor(), store, callback)
+    start = time.perf_counter()
+    timings: dict = {}
+    if method == "sao":
+        run_sao(evaluator, seed, options, timings)
+    elif method == "de":
+        run_de(evaluator, seed, options)
+    elif method == "cmaes":
+        run_cmaes(evaluator, seed, options)
+    else:
+        run_random(evaluator, seed, options)
+    evaluations = evaluator.evaluations()
+    best = evaluator.best()
+    if best is None:
+        raise RuntimeError("no simulation finished")
+    return Result(x=best.x, fun=best.objective, metrics=best.metrics, nfev=evaluator.nfev,
+                  history=best_feasible_history(evaluations), feasible=best.feasible, method=method, seed=seed,
+                  wall_s=time.perf_counter() - start, timings=timings)

@@ -1,0 +1,79 @@
+"""The neural-network surrogate: an ensemble of small scikit-learn MLPs with fit and predict only.
+
+Inputs are design vectors scaled to the unit box; outputs are standardised per response.
+Members differ by seed and by a bootstrap resample of the data, so their disagreement is a
+usable measure of where the surrogate does not know. After the first fit each member is
+trained further from its previous weights (warm start), which keeps a round's refit cheap.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.neural_network import MLPRegressor
+
+
+@dataclass(frozen=True)
+class SurrogateOptions:
+    """Size and training of the MLP ensemble."""
+
+    n_models: int = 5
+    hidden: tuple = (64, 64)
+    #: L2 penalty of the weights.
+    alpha: float = 1e-3
+    #: Epochs of the first fit, and of each later warm-started refit.
+    first_epochs: int = 400
+    refit_epochs: int = 60
+    learning_rate: float = 3e-3
+
+
+class MLPEnsemble:
+    """Ensemble of MLP regressors on the unit box; `predict` gives every member's prediction."""
+
+    def __init__(self, options: SurrogateOptions = SurrogateOptions(), seed: int = 0):
+        self.options = options
+        self.seed = seed
+        self._members: list[MLPRegressor] = []
+        self._mean = None
+        self._scale = None
+        self._fits = 0
+
+    def fit(self, X: np.ndarray, Y: np.ndarray) -> "MLPEnsemble":
+        """Train on X (n, d) in [0, 1] and responses Y (n, k)."""
+        X = np.asarray(X, dtype=float)
+        Y = np.asarray(Y, dtype=float)
+        if Y.ndim == 1:
+            Y = Y[:, None]
+        if not self._members:
+            self._mean = Y.mean(axis=0)
+            self._scale = Y.std(axis=0) + 1e-9
+        Z = (Y - self._mean) / self._scale
+        o = self.options
+        rng = np.random.default_rng([self.seed, self._fits])
+        first = not self._members
+        for k in range(o.n_models):
+            if first:
+                self._members.append(MLPRegressor(hidden_layer_sizes=o.hidden, alpha=o.alpha, learning_rate_init=o.learning_rate,
+                                                  max_iter=o.first_epochs, random_state=self.seed * 1000 + k,
+                                                  warm_start=True, batch_size=min(64, len(X)), tol=0.0, n_iter_no_change=10**6))
+            else:
+                self._members[k].max_iter = o.refit_epochs
+            rows = rng.integers(0, len(X), len(X)) if o.n_models > 1 else np.arange(len(X))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                self._members[k].fit(X[rows], Z[rows] if Z.shape[1] > 1 else Z[rows, 0])
+        self._fits += 1
+        return self
+
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        """Every member's prediction, (n_models, n, k), in response units."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        preds = []
+        for member in self._members:
+            z = member.predict(X)
+            z = z[:, None] if z.ndim == 1 else z
+            preds.append(z * self._scale + self._mean)
+        return np.stack(preds)

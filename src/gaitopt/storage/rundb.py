@@ -1,0 +1,207 @@
+"""The run database: one SQLite file (WAL mode) per run directory, a row per simulation.
+
+Tables:
+- `run`: key/value facts of the run (config JSON, code version, seed, method, created).
+- `simulations`: one row per distinct design vector: `seq` (order proposed), `x_hash`
+  (SHA-256 of the float64 bytes), `x` (JSON, deg), `status` (running / ok / failed),
+  `objective` (F), `penalty`, `feasible`, the paper metrics as columns, every metric as JSON,
+  `wall_s`, `error`, `tag` (which part of the method proposed it), timestamps.
+
+A row is written `running` before its simulation is sent out and updated when it returns, each
+in its own transaction, so a crash loses at most the simulations in flight, which resume re-runs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import sqlite3
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+SCHEMA_VERSION = 1
+DB_NAME = "run.db"
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS run (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS simulations (
+    seq INTEGER PRIMARY KEY,
+    x_hash TEXT NOT NULL UNIQUE,
+    x TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('running', 'ok', 'failed')),
+    tag TEXT NOT NULL DEFAULT '',
+    objective REAL,
+    penalty REAL,
+    feasible INTEGER,
+    forward_mm REAL,
+    lateral_mm REAL,
+    yaw_deg REAL,
+    com_height_mm REAL,
+    samples INTEGER,
+    slip_mm REAL,
+    metrics TEXT,
+    wall_s REAL,
+    error TEXT,
+    started_at REAL NOT NULL,
+    finished_at REAL
+);
+"""
+_COLUMNS = ("forward_mm", "lateral_mm", "yaw_deg", "com_height_mm", "samples", "slip_mm")
+
+
+def design_hash(x) -> str:
+    """Stable identity of a design vector: SHA-256 of its float64 bytes."""
+    return hashlib.sha256(np.ascontiguousarray(x, dtype=np.float64).tobytes()).hexdigest()
+
+
+def _finite_or_none(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _json(obj) -> str:
+    def default(v):
+        if hasattr(v, "tolist"):
+            return v.tolist()
+        if isinstance(v, (np.bool_,)):
+            return bool(v)
+        return str(v)
+
+    clean = {k: _finite_or_none(v) for k, v in obj.items()} if isinstance(obj, dict) else obj
+    return json.dumps(clean, default=default, allow_nan=False)
+
+
+@dataclass
+class Row:
+    """A simulation as stored: design (deg), status, objective F and all metrics."""
+
+    seq: int
+    x: np.ndarray
+    status: str
+    tag: str
+    objective: float
+    feasible: bool
+    metrics: dict
+    wall_s: float
+    error: str
+
+
+class RunDatabase:
+    """SQLite store of a run: config, and every simulation with its outcome."""
+
+    def __init__(self, path: str | Path, readonly: bool = False):
+        self.path = Path(path)
+        if readonly and not self.path.exists():
+            raise InputError(f"run database: '{self.path}' does not exist")
+        try:
+            uri = f"file:{self.path}?mode=ro" if readonly else str(self.path)
+            self.conn = sqlite3.connect(uri, uri=readonly, timeout=30.0, isolation_level=None)
+            if not readonly:
+                self.conn.execute("PRAGMA journal_mode=WAL")
+                self.conn.execute("PRAGMA synchronous=NORMAL")
+                self.conn.executescript(_SCHEMA)
+            self._check()
+        except sqlite3.DatabaseError as exc:
+            raise InputError(f"run database: '{self.path}' is not a readable gaitopt database ({exc})") from None
+
+    def _check(self) -> None:
+        row = self.conn.execute("PRAGMA quick_check").fetchone()
+        if row is None or row[0] != "ok":
+            raise InputError(f"run database: '{self.path}' is corrupted ({row[0] if row else 'no answer'})")
+        tables = {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        if not {"run", "simulations"} <= tables:
+            raise InputError(f"run database: '{self.path}' has no gaitopt tables")
+
+    @classmethod
+    def in_directory(cls, directory: str | Path, readonly: bool = False) -> "RunDatabase":
+        """The database of a run directory (created unless readonly)."""
+        return cls(Path(directory) / DB_NAME, readonly=readonly)
+
+    def close(self) -> None:
+        """Close the connection."""
+        self.conn.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # ---- run facts -------------------------------------------------------------------------
+    def set_info(self, **values) -> None:
+        """Store run facts (JSON-encoded)."""
+        with self.conn:
+            for key, value in values.items():
+                self.conn.execute("INSERT OR REPLACE INTO run (key, value) VALUES (?, ?)", (key, json.dumps(value)))
+
+    def info(self) -> dict:
+        """All run facts."""
+        return {k: json.loads(v) for k, v in self.conn.execute("SELECT key, value FROM run")}
+
+    # ---- simulations -----------------------------------------------------------------------
+    def lookup(self, x) -> Row | None:
+        """The stored row of design x, if any."""
+        cur = self.conn.execute("SELECT * FROM simulations WHERE x_hash = ?", (design_hash(x),))
+        row = cur.fetchone()
+        return None if row is None else self._row(cur.description, row)
+
+    def insert_running(self, x, tag: str = "") -> int:
+        """Record x as sent out; returns its seq."""
+        with self.conn:
+            cur = self.conn.execute(
+                "INSERT INTO simulations (seq, x_hash, x, status, tag, started_at) VALUES "
+                "((SELECT COALESCE(MAX(seq), -1) + 1 FROM simulations), ?, ?, 'running', ?, ?)",
+                (design_hash(x), json.dumps([float(v) for v in x]), tag, time.time()),
+            )
+            return int(self.conn.execute("SELECT seq FROM simulations WHERE rowid = ?", (cur.lastrowid,)).fetchone()[0])
+
+    def finish(self, seq: int, outcome: dict) -> None:
+        """Store a simulation's outcome (status ok or failed, objective, metrics)."""
+        status = outcome.get("status", "ok")
+        values = [_finite_or_none(float(outcome[c])) if c in outcome and outcome[c] is not None else None for c in _COLUMNS]
+        metrics = {k: v for k, v in outcome.items() if k not in ("status", "error")}
+        with self.conn:
+            self.conn.execute(
+                "UPDATE simulations SET status = ?, objective = ?, penalty = ?, feasible = ?, "
+                + ", ".join(f"{c} = ?" for c in _COLUMNS)
+                + ", metrics = ?, wall_s = ?, error = ?, finished_at = ? WHERE seq = ?",
+                (status, _finite_or_none(float(outcome.get("objective", math.inf))),
+                 _finite_or_none(float(outcome["penalty"])) if "penalty" in outcome else None,
+                 int(bool(outcome.get("feasible", False))), *values, _json(metrics),
+                 float(outcome.get("wall_s", 0.0)), outcome.get("error"), time.time(), seq),
+            )
+
+    def count(self, status: str | None = None) -> int:
+        """Number of rows (of one status)."""
+        if status is None:
+            return int(self.conn.execute("SELECT COUNT(*) FROM simulations").fetchone()[0])
+        return int(self.conn.execute("SELECT COUNT(*) FROM simulations WHERE status = ?", (status,)).fetchone()[0])
+
+    def rows(self, status: str | None = None) -> list[Row]:
+        """All rows in seq order (optionally of one status)."""
+        sql = "SELECT * FROM simulations" + (" WHERE status = ?" if status else "") + " ORDER BY seq"
+        cur = self.conn.execute(sql, (status,) if status else ())
+        return [self._row(cur.description, r) for r in cur.fetchall()]
+
+    def best(self, feasible_only: bool = True) -> Row | None:
+        """The row with the smallest objective (among feasible rows by default)."""
+        sql = "SELECT * FROM simulations WHERE status = 'ok'" + (" AND feasible = 1" if feasible_only else "")
+        cur = self.conn.execute(sql + " ORDER BY objective ASC, seq ASC LIMIT 1")
+        row = cur.fetchone()
+        return None if row is None else self._row(cur.description, row)
+
+    @staticmethod
+    def _row(description, values) -> Row:
+        d = {col[0]: v for col, v in zip(description, values)}
+        metrics = json.loads(d["metrics"]) if d["metrics"] else {}
+        objective = d["objective"] if d["objective"] is not None else math.inf
+        return Row(seq=d["seq"], x=np.array(json.loads(d["x"])), status=d["status"], tag=d["tag"],
+                   objective=float(objective), feasible=bool(d["feasible"]), metrics=metrics,
+                   wall_s=float(d["wall_s"] or 0.0), error=d["error"] or "")

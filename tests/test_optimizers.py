@@ -1,0 +1,106 @@
+"""Optimizers on 16-D test functions with known optima; nfev, determinism, memo, budget."""
+
+import numpy as np
+import pytest
+
+import gaitopt
+from gaitopt.optimizers import SaoOptions
+from gaitopt.optimizers.surrogate import SurrogateOptions
+
+DIM = 16
+BOUNDS = [(-5.0, 5.0)] * DIM
+#: Small surrogate settings: these tests check the method, not its tuned defaults.
+FAST_SAO = SaoOptions(batch_size=8, de_maxiter=30, surrogate=SurrogateOptions(n_models=3, first_epochs=200, refit_epochs=40))
+
+
+def sphere(x):
+    """Minimum 0 at x = 1."""
+    return float(np.sum((np.asarray(x) - 1.0) ** 2))
+
+
+def rosenbrock(x):
+    """Minimum 0 at x = 1."""
+    x = np.asarray(x)
+    return float(np.sum(100.0 * (x[1:] - x[:-1] ** 2) ** 2 + (1.0 - x[:-1]) ** 2))
+
+
+def constrained_linear(x):
+    """min sum(x) s.t. |x|^2 <= 4 (penalty 1000): optimum -8 at x_i = -0.5."""
+    x = np.asarray(x)
+    return float(np.sum(x) + 1000.0 * max(np.dot(x, x) - 4.0, 0.0))
+
+
+# (function, method, budget, tolerance on f - f*) — tolerances are what each method reaches
+# reliably at that budget in 16-D; the optimum is known exactly.
+CASES = [
+    (sphere, "cmaes", 1500, 1e-3),
+    (sphere, "de", 3000, 1.5),
+    (sphere, "sao", 300, 3.0),
+    (sphere, "random", 1000, 80.0),
+    (rosenbrock, "cmaes", 3000, 20.0),
+    (rosenbrock, "sao", 250, 400.0),
+    (constrained_linear, "cmaes", 2000, 0.5),
+    (constrained_linear, "sao", 250, 4.5),
+    (constrained_linear, "de", 8000, 0.5),
+]
+
+
+@pytest.mark.parametrize("function,method,budget,tol", CASES, ids=[f"{c[0].__name__}-{c[1]}" for c in CASES])
+def test_method_finds_known_optimum(function, method, budget, tol):
+    optimum = -8.0 if function is constrained_linear else 0.0
+    options = FAST_SAO if method == "sao" else None
+    r = gaitopt.minimize(function, method=method, budget=budget, seed=1, bounds=BOUNDS, options=options)
+    assert r.nfev == budget == len(r.history)
+    assert r.fun - optimum <= tol
+    assert r.fun == pytest.approx(function(r.x))
+    assert np.all(np.diff(r.history[np.isfinite(r.history)]) <= 0)  # history never gets worse
+
+
+@pytest.mark.parametrize("function", [sphere, constrained_linear])
+def test_sao_beats_random_at_equal_budget(function):
+    budget = 200
+    sao = gaitopt.minimize(function, method="sao", budget=budget, seed=3, bounds=BOUNDS, options=FAST_SAO)
+    rnd = gaitopt.minimize(function, method="random", budget=budget, seed=3, bounds=BOUNDS)
+    assert sao.fun < rnd.fun
+
+
+@pytest.mark.parametrize("method", ["sao", "de", "cmaes", "random"])
+def test_same_seed_same_result_different_seed_differs(method):
+    options = FAST_SAO if method == "sao" else None
+    kw = dict(method=method, budget=60, bounds=BOUNDS, options=options)
+    a = gaitopt.minimize(sphere, seed=5, **kw)
+    b = gaitopt.minimize(sphere, seed=5, **kw)
+    c = gaitopt.minimize(sphere, seed=6, **kw)
+    assert np.array_equal(a.x, b.x) and a.fun == b.fun and np.array_equal(a.history, b.history)
+    assert not np.array_equal(a.x, c.x)
+
+
+def test_plain_callable_needs_bounds():
+    with pytest.raises(ValueError, match="bounds"):
+        gaitopt.minimize(sphere, method="random", budget=5)
+
+
+def test_unknown_method_and_bad_budget_are_refused():
+    with pytest.raises(ValueError, match="method"):
+        gaitopt.minimize(sphere, method="nelder", budget=5, bounds=BOUNDS)
+    with pytest.raises(ValueError, match="budget"):
+        gaitopt.minimize(sphere, method="random", budget=0, bounds=BOUNDS)
+
+
+def test_memo_never_simulates_a_design_twice():
+    calls = []
+
+    def counted(x):
+        calls.append(tuple(x))
+        return sphere(x)
+
+    from gaitopt.executors import SerialExecutor
+    from gaitopt.optimizers import Evaluator
+    from gaitopt.problem import FunctionProblem
+
+    ev = Evaluator(FunctionProblem(counted, BOUNDS), budget=10, executor=SerialExecutor())
+    x = np.full(DIM, 0.5)
+    first = ev.evaluate([x, x, x + 1])
+    again = ev.evaluate([x + 1, x])
+    assert len(calls) == 2 and ev.nfev == 2
+    assert first[0].objective == again[1].objective
