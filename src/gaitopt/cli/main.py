@@ -125,6 +125,12 @@ def build_parser() -> argparse.ArgumentParser:
     from . import commands
 
     commands.register(sub)
+    try:
+        from . import report_commands
+    except ImportError:  # the report part is optional at import time (matplotlib, imageio)
+        report_commands = None
+    if report_commands is not None:
+        report_commands.register(sub)
     return parser
 
 

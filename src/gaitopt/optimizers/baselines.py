@@ -92,14 +92,17 @@ def run_cmaes(evaluator: Evaluator, seed: int, options: CmaesOptions | None = No
 
 
 def run_random(evaluator: Evaluator, seed: int, options: RandomOptions | None = None) -> None:
-    """The whole budget as one Latin hypercube sample, simulated batch by batch."""
+    """Latin hypercube sampling, one LHS block per batch (each drawn from its own seed).
+
+    Blocks make a larger budget extend a smaller one: resuming a run with more budget keeps
+    every design the shorter run had.
+    """
     options = options or RandomOptions()
     problem = evaluator.problem
     b = problem.bounds
-    U = qmc.LatinHypercube(d=problem.dim, seed=np.random.default_rng(seed)).random(evaluator.budget)
-    X = b[:, 0] + U * (b[:, 1] - b[:, 0])
     try:
-        for k in range(0, len(X), options.batch_size):
-            evaluator.evaluate(X[k : k + options.batch_size], tag="random")
+        for block in range(-(-evaluator.budget // options.batch_size)):
+            U = qmc.LatinHypercube(d=problem.dim, seed=np.random.default_rng([seed, block])).random(options.batch_size)
+            evaluator.evaluate(b[:, 0] + U * (b[:, 1] - b[:, 0]), tag="random")
     except BudgetExhausted:
         return
