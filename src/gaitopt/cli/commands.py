@@ -35,6 +35,15 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="last line: one JSON object")
     p.set_defaults(func=cmd_optimize)
 
+    p = sub.add_parser("verify", help="re-simulate a gait at dt/2 and under perturbations")
+    p.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="a run directory (its best.json)")
+    p.add_argument("--params", metavar="FILE", help="a params file instead of a run directory")
+    p.add_argument("--foot", choices=("toed", "flat"), default=None)
+    p.add_argument("--samples", type=str, default="20", help="perturbed walks (default 20)")
+    p.add_argument("--seed", type=str, default="12345", help="seed of the perturbations")
+    p.add_argument("--json", action="store_true", help="one JSON object")
+    p.set_defaults(func=cmd_verify)
+
 
 def _number(name: str, text: str | None, kind=int):
     if text is None:
@@ -67,13 +76,14 @@ def _check_out_dir(out: Path) -> None:
 
 def build_problem(config):
     """The GaitProblem of a run config."""
-    from ..problem.problem import GaitProblem
+    from ..problem.problem import GaitProblem, RobustGaitProblem
 
     b = config.bounds_array()
-    return GaitProblem(
-        foot=config.foot, settings=config.simulation, lower=tuple(float(v) for v in b[:, 0]),
-        upper=tuple(float(v) for v in b[:, 1]), max_slip_mm=config.max_slip_mm or None,
-    )
+    common = dict(foot=config.foot, settings=config.simulation, lower=tuple(float(v) for v in b[:, 0]),
+                  upper=tuple(float(v) for v in b[:, 1]), max_slip_mm=config.max_slip_mm or None)
+    if config.robust:
+        return RobustGaitProblem(**common, k=config.robust, quantile=config.robust_quantile)
+    return GaitProblem(**common)
 
 
 def _resume_or_start(store, config, force: bool) -> bool:
@@ -215,3 +225,65 @@ class _progress_bar:
 
     def close(self) -> None:
         self.bar.close()
+
+
+def load_gait_source(run_dir: str | None, params: str | None, foot: str | None):
+    """(x, foot, simulation settings) from a run directory's best.json or a params file."""
+    from ..config import from_dict
+    from ..gait.params_io import load_params
+    from ..simulation.walk import SimSettings
+    from ..storage.rundb import RunDatabase
+
+    if (run_dir is None) == (params is None):
+        raise InputError("source: give either RUN_DIR or --params FILE")
+    settings = SimSettings()
+    if run_dir is not None:
+        d = Path(run_dir)
+        if not (d / "best.json").exists():
+            raise InputError(f"run_dir: '{d}' holds no best.json (not a finished gaitopt run)")
+        x, data = load_params(d / "best.json")
+        if (d / "run.db").exists():
+            with RunDatabase.in_directory(d, readonly=True) as db:
+                stored = db.info().get("config")
+            if stored:
+                settings = from_dict(stored).simulation
+    else:
+        x, data = load_params(params)
+    foot = foot or data.get("foot", "toed")
+    if foot not in ("toed", "flat"):
+        raise InputError(f"foot: '{foot}' is not one of toed, flat")
+    return x, foot, settings
+
+
+def cmd_verify(args) -> int:
+    """`gaitopt verify`: half time step and perturbations; feasibility rate and spreads."""
+    from ..verify import verify_design
+
+    samples = _number("samples", args.samples)
+    if not 0 <= samples <= 10000:
+        raise InputError(f"samples: {samples} is outside 0..10000")
+    seed = _number("seed", args.seed)
+    if not 0 <= seed < 2**32:
+        raise InputError(f"seed: {seed} is outside 0..4294967295")
+    x, foot, settings = load_gait_source(args.run_dir, args.params, args.foot)
+    report = verify_design(x, foot, settings, samples=samples, seed=seed)
+    if args.run_dir:
+        (Path(args.run_dir) / "verify.json").write_text(json.dumps(report, indent=2, default=float))
+    if args.json:
+        from .main import print_json
+
+        print_json({k: v for k, v in report.items() if k != "perturbed"})
+        return 0
+    n = report["nominal"]
+    h = report["dt_half"]
+    print(f"verification of a {foot}-foot gait: {samples} perturbations (seed {seed})")
+    print(f"  nominal      Z_f {n['forward_mm']:7.1f} mm  X_f {n['lateral_mm']:6.1f} mm  R_f {n['yaw_deg']:6.2f} deg  "
+          f"Y_f {n['com_height_mm']:6.1f} mm  feasible {n['feasible']}")
+    print(f"  dt/2         Z_f {h['forward_mm']:7.1f} mm  X_f {h['lateral_mm']:6.1f} mm  R_f {h['yaw_deg']:6.2f} deg  "
+          f"within tolerance {report['dt_half_within_tolerance']}")
+    print(f"  feasible in {report['feasible_rate'] * 100:.0f} % of perturbed walks -> {report['verdict']}")
+    for key, unit in (("forward_mm", "mm"), ("lateral_mm", "mm"), ("yaw_deg", "deg"), ("com_height_mm", "mm"), ("slip_mm", "mm")):
+        s = report[key]
+        if s["median"] is not None:
+            print(f"  {key:14} median {s['median']:8.1f}  p5 {s['p5']:8.1f}  p95 {s['p95']:8.1f} {unit}")
+    return 0

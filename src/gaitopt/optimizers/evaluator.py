@@ -57,10 +57,13 @@ class Evaluator:
 
     def __init__(self, problem: Problem, budget: int, executor: Executor, store: RunDatabase | None = None,
                  callback=None):
-        if budget < 1:
-            raise ValueError(f"budget: {budget} must be at least 1")
+        #: Simulations one evaluation costs (K for robust scoring, else 1).
+        self.cost = int(getattr(problem, "simulations_per_evaluation", 1))
+        if budget < self.cost:
+            raise ValueError(f"budget: {budget} must be at least {self.cost} (the simulations of one evaluation)")
         self.problem = problem
-        self.budget = int(budget)
+        #: Budget in evaluations (rows of the run database): simulations // cost.
+        self.budget = int(budget) // self.cost
         self.executor = executor
         self.store = store
         self.callback = callback
@@ -75,8 +78,13 @@ class Evaluator:
 
     @property
     def nfev(self) -> int:
-        """Distinct simulations recorded for this run (stored rows, or this run's in memory)."""
+        """Distinct evaluations recorded for this run (stored rows, or this run's in memory)."""
         return self.store.count() if self.store is not None else len(self._memory)
+
+    @property
+    def simulations(self) -> int:
+        """Simulations run for the recorded evaluations (nfev * cost)."""
+        return self.nfev * self.cost
 
     @property
     def remaining(self) -> int:

@@ -31,7 +31,8 @@ class Result:
     metrics: dict
     #: Real simulations run for this result (rows of the run database).
     nfev: int
-    #: Best feasible F after each simulation, in the order they were proposed (inf before the first).
+    #: Best feasible F after each evaluation (one simulation, or K with robust scoring), in the order
+    #: they were proposed (inf before the first).
     history: np.ndarray
     #: Whether x satisfies every constraint.
     feasible: bool
@@ -87,6 +88,6 @@ def minimize(problem, method: str = "sao", budget: int = 200, seed: int = 0, exe
     best = evaluator.best()
     if best is None:
         raise RuntimeError("no simulation finished")
-    return Result(x=best.x, fun=best.objective, metrics=best.metrics, nfev=evaluator.nfev,
+    return Result(x=best.x, fun=best.objective, metrics=best.metrics, nfev=evaluator.simulations,
                   history=best_feasible_history(evaluations), feasible=best.feasible, method=method, seed=seed,
                   wall_s=time.perf_counter() - start, timings=timings)

@@ -39,7 +39,7 @@ class SaoOptions:
     """Settings of the approximated optimization; defaults chosen by benchmarks/sample_efficiency.py."""
 
     #: Initial design size as a fraction of the budget (at least `min_initial`).
-    initial_fraction: float = 0.2
+    initial_fraction: float = 0.1
     min_initial: int = 20
     #: Fraction of the initial design drawn in a box shrunk around the centre of the bounds.
     near_centre_fraction: float = 0.4
@@ -47,9 +47,12 @@ class SaoOptions:
     near_centre_scale: float = 0.3
     #: Simulations per round.
     batch_size: int = 8
-    #: Points per round around the best feasible design, and their spread (fraction of range).
-    local_points: int = 3
-    local_radius: float = 0.04
+    #: Points per round from local perturbations of the best design.
+    local_points: int = 4
+    #: Trust region around the best design: initial, smallest and largest side (fraction of range).
+    trust_initial: float = 0.2
+    trust_min: float = 0.0125
+    trust_max: float = 0.8
     #: Exploration weight of the lower confidence bound.
     kappa: float = 1.0
     de_popsize: int = 10
@@ -109,17 +112,22 @@ def _responses(problem, evaluations) -> np.ndarray:
     return np.column_stack(cols)
 
 
-def _de_minimum(fun, dim, rng, options: SaoOptions, seeds: np.ndarray) -> np.ndarray:
-    """Minimum of a vectorised unit-box function by scipy DE, its population seeded with `seeds`."""
+def _de_minimum(fun, lower, upper, rng, options: SaoOptions, seeds: np.ndarray) -> np.ndarray:
+    """Minimum of a vectorised function on the box [lower, upper] (unit-box coordinates) by scipy DE.
+
+    Part of the initial population is the best designs seen so far that lie inside the box.
+    """
+    dim = len(lower)
     pop = options.de_popsize * dim
-    init = qmc.LatinHypercube(d=dim, seed=rng).random(pop)
-    k = min(len(seeds), pop // 3)
-    init[:k] = seeds[:k]
+    init = lower + qmc.LatinHypercube(d=dim, seed=rng).random(pop) * (upper - lower)
+    inside = seeds[np.all((seeds >= lower) & (seeds <= upper), axis=1)]
+    k = min(len(inside), pop // 3)
+    init[:k] = inside[:k]
     result = differential_evolution(
-        lambda U: fun(U.T), [(0.0, 1.0)] * dim, init=init, maxiter=options.de_maxiter, vectorized=True,
+        lambda U: fun(U.T), list(zip(lower, upper)), init=init, maxiter=options.de_maxiter, vectorized=True,
         updating="deferred", polish=False, tol=1e-8, rng=rng, mutation=(0.5, 1.0), recombination=0.9,
     )
-    return np.clip(result.x, 0.0, 1.0)
+    return np.clip(result.x, lower, upper)
 
 
 def _far_enough(u, chosen, data, min_dist=1e-3) -> bool:
@@ -127,36 +135,63 @@ def _far_enough(u, chosen, data, min_dist=1e-3) -> bool:
     return not pts or np.min(np.linalg.norm(np.asarray(pts) - u, axis=1)) > min_dist
 
 
-def propose_batch(problem, evaluations, ensemble, options: SaoOptions, rng, size: int) -> tuple[np.ndarray, list[str]]:
-    """Next batch on the unit box, with a tag naming where each point came from."""
+def _perturb_subsets(centre, length, n, rng) -> np.ndarray:
+    """n candidates around `centre`: each perturbs a random subset of coordinates (about 4 of them)
+    by a normal step of scale `length` / 2, the DYCORS way of searching locally in many dimensions."""
+    dim = len(centre)
+    prob = min(1.0, 4.0 / dim)
+    mask = rng.random((n, dim)) < prob
+    mask[np.arange(n), rng.integers(0, dim, n)] = True  # at least one coordinate moves
+    steps = rng.normal(0.0, length / 2.0, (n, dim)) * mask
+    return np.clip(centre + steps, 0.0, 1.0)
+
+
+def propose_batch(problem, evaluations, ensemble, options: SaoOptions, rng, size: int,
+                  trust_length: float) -> tuple[np.ndarray, list[str]]:
+    """Next batch on the unit box, with a tag naming where each point came from.
+
+    In order: the surrogate's global optimum; its optimum and its lower confidence bound inside
+    the trust region (a box of side `trust_length` around the best design); the surrogate's
+    best of many local perturbations of the best design; then the point of most disagreement.
+    """
     dim = problem.dim
     data_u = _scaled(problem, np.array([e.x for e in evaluations]))
     objective = np.array([e.objective for e in evaluations])
     feasible = np.array([e.feasible for e in evaluations])
     order = np.argsort(np.where(feasible, objective, objective + 1e12))
     seeds = data_u[order]
+    best = seeds[0]
     surrogate = _SurrogateObjective(problem, ensemble)
     chosen, tags = [], []
+    zero, one = np.zeros(dim), np.ones(dim)
+    lo = np.clip(best - trust_length / 2, 0.0, 1.0)
+    hi = np.clip(best + trust_length / 2, 0.0, 1.0)
 
     def add(u, tag):
         if len(chosen) < size and _far_enough(u, chosen, data_u):
             chosen.append(u)
             tags.append(tag)
 
-    add(_de_minimum(lambda U: surrogate.mean_and_spread(U)[0], dim, rng, options, seeds), "surrogate-optimum")
-    if options.kappa > 0:
-        def lcb(U):
-            mean, spread = surrogate.mean_and_spread(U)
-            return mean - options.kappa * spread
+    def mean(U):
+        return surrogate.mean_and_spread(U)[0]
 
-        add(_de_minimum(lcb, dim, rng, options, seeds), "confidence-bound")
-    best = data_u[order[0]]
-    cloud = np.clip(best + rng.normal(0.0, options.local_radius, (200, dim)), 0.0, 1.0)
-    cloud_mean = surrogate.mean_and_spread(cloud)[0]
-    for j in np.argsort(cloud_mean):
-        if sum(t == "local" for t in tags) >= options.local_points:
+    def lcb(U):
+        m, spread = surrogate.mean_and_spread(U)
+        return m - options.kappa * spread
+
+    add(_de_minimum(mean, zero, one, rng, options, seeds), "surrogate-optimum")
+    add(_de_minimum(mean, lo, hi, rng, options, seeds), "trust-region")
+    if options.kappa > 0:
+        add(_de_minimum(lcb, lo, hi, rng, options, seeds), "confidence-bound")
+    cloud = _perturb_subsets(best, trust_length, 500, rng)
+    cloud_score = lcb(cloud) if options.kappa > 0 else mean(cloud)
+    n_local = 0
+    for j in np.argsort(cloud_score):
+        if n_local >= options.local_points or len(chosen) >= size - 1:
             break
+        before = len(chosen)
         add(cloud[j], "local")
+        n_local += len(chosen) - before
     candidates = qmc.LatinHypercube(d=dim, seed=rng).random(400)
     spread = surrogate.mean_and_spread(candidates)[1]
     for j in np.argsort(-spread):
@@ -166,6 +201,23 @@ def propose_batch(problem, evaluations, ensemble, options: SaoOptions, rng, size
     while len(chosen) < size:  # only when everything above collided with the data
         add(rng.random(dim), "random")
     return np.array(chosen), tags
+
+
+def next_trust_length(length: float, improved: bool, successes: int, failures: int, options: SaoOptions):
+    """Trust-region update: double after 2 improving rounds, halve after 3 without; restart when tiny."""
+    successes, failures = (successes + 1, 0) if improved else (0, failures + 1)
+    if successes >= 2:
+        length, successes = min(2.0 * length, options.trust_max), 0
+    elif failures >= 3:
+        length, failures = length / 2.0, 0
+        if length < options.trust_min:
+            length = options.trust_initial
+    return length, successes, failures
+
+
+def _best_score(evaluations) -> float:
+    """Best objective with infeasible designs ranked after every feasible one."""
+    return min((e.objective if e.feasible else 1e12 + e.objective for e in evaluations), default=np.inf)
 
 
 def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, timings: dict | None = None) -> None:
@@ -195,15 +247,20 @@ def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, 
         timings["initial_s"] = time.perf_counter() - start
         ensemble = MLPEnsemble(options.surrogate, seed=seed)
         round_index = 0
+        trust, successes, failures = options.trust_initial, 0, 0
         while len(seen) < evaluator.budget:
+            best_before = _best_score(seen.values())
             start = time.perf_counter()
             evaluations = list(seen.values())
             X = _scaled(problem, np.array([e.x for e in evaluations]))
             ensemble.fit(X, _responses(problem, evaluations))
             size = min(options.batch_size, evaluator.budget - len(seen))
-            U, tags = propose_batch(problem, evaluations, ensemble, options, np.random.default_rng([seed, round_index]), size)
+            U, tags = propose_batch(problem, evaluations, ensemble, options, np.random.default_rng([seed, round_index]), size,
+                                    trust)
             mid = time.perf_counter()
             ask(U, [f"round-{round_index}:{t}" for t in tags])
+            trust, successes, failures = next_trust_length(trust, _best_score(seen.values()) < best_before,
+                                                           successes, failures, options)
             timings["surrogate_s"].append(mid - start)
             timings["simulate_s"].append(time.perf_counter() - mid)
             round_index += 1

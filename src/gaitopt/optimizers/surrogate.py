@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.neural_network import MLPRegressor
+from threadpoolctl import threadpool_limits
 
 
 @dataclass(frozen=True)
@@ -62,7 +63,9 @@ class MLPEnsemble:
             else:
                 self._members[k].max_iter = o.refit_epochs
             rows = rng.integers(0, len(X), len(X)) if o.n_models > 1 else np.arange(len(X))
-            with warnings.catch_warnings():
+            # One BLAS thread: the layers are tiny (threads only add overhead) and the fit is then
+            # bit-reproducible whatever else the machine is doing.
+            with warnings.catch_warnings(), threadpool_limits(1):
                 warnings.simplefilter("ignore", ConvergenceWarning)
                 self._members[k].fit(X[rows], Z[rows] if Z.shape[1] > 1 else Z[rows, 0])
         self._fits += 1
@@ -73,7 +76,8 @@ class MLPEnsemble:
         X = np.atleast_2d(np.asarray(X, dtype=float))
         preds = []
         for member in self._members:
-            z = member.predict(X)
+            with threadpool_limits(1):
+                z = member.predict(X)
             z = z[:, None] if z.ndim == 1 else z
             preds.append(z * self._scale + self._mean)
         return np.stack(preds)

@@ -168,6 +168,40 @@ class GaitProblem(Problem):
                 "upper": list(self.upper), "gamma": self.gamma, "max_slip_mm": self.max_slip_mm}
 
 
+@dataclass(frozen=True)
+class RobustGaitProblem(GaitProblem):
+    """Scores each candidate by a quantile (1.0: the worst) of F over K perturbed walks.
+
+    The K perturbations (gaitopt.verify's ranges) are drawn once from `perturbation_seed` and
+    shared by every candidate (common random numbers), so candidates are compared on equal
+    terms and a run is reproducible. Each candidate costs K simulations of the budget.
+    """
+
+    k: int = 4
+    quantile: float = 1.0
+    perturbation_seed: int = 2024
+
+    @property
+    def simulations_per_evaluation(self) -> int:
+        """Simulations one candidate costs."""
+        return self.k
+
+    def evaluate(self, x: np.ndarray, perturbation: Perturbation | None = None) -> dict:
+        from ..verify import draw_perturbations, score_perturbed
+
+        sim = simulator_for(self.foot, self.settings)
+        perturbations = draw_perturbations(self.k, sim.model.nbody, self.perturbation_seed)
+        results = sim.walk_batch([np.asarray(x, dtype=float)] * self.k, perturbations=perturbations)
+        runs = [score_perturbed(self, sim, r) for r in results]
+        objectives = np.array([r["objective"] for r in runs])
+        target = np.quantile(objectives, self.quantile, method="inverted_cdf")
+        chosen = runs[int(np.flatnonzero(objectives == target)[0])]
+        return {**chosen, "robust_objectives": objectives.tolist(), "robust_feasible_rate": float(np.mean([r["feasible"] for r in runs]))}
+
+    def key(self) -> dict:
+        return {**super().key(), "robust_k": self.k, "robust_quantile": self.quantile, "perturbation_seed": self.perturbation_seed}
+
+
 def evaluate_task(problem: Problem, x) -> dict:
     """Worker entry point: evaluate x; a Python error becomes a recorded failure, not a crash."""
     import time

@@ -179,6 +179,8 @@ class WalkSimulator:
         self._qpos_leg = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in LEG_COMMAND_NAMES])
         self._leg_dofs = np.array([self.model.jnt_dofadr[self.model.joint(n).id] for n in LEG_COMMAND_NAMES])
         self.initial_state = self._initial_state()
+        #: Whole-body CoM height of the nominal robot standing in the `home` pose, mm.
+        self.standing_com_height_mm = float(self.data.subtree_com[self.model.body("torso").id, 2] * 1e3)
         self._sensor = {self.model.sensor(i).name: slice(self.model.sensor_adr[i], self.model.sensor_adr[i] + self.model.sensor_dim[i])
                         for i in range(self.model.nsensor)}
         self._leg_torque_sensors = np.concatenate(
@@ -276,7 +278,7 @@ class WalkSimulator:
         elapsed = (time.perf_counter() - start) / len(ctrls)
         results = []
         for i in range(len(ctrls)):
-            result = self._result(control[i, :, : self.model.nu], state[i], sensordata[i])
+            result = self._result(models[i], control[i, :, : self.model.nu], state[i], sensordata[i])
             result.wall_s = elapsed
             results.append(result)
         return results
@@ -301,7 +303,7 @@ class WalkSimulator:
         model.actuator_biasprm[:, 1] = self._nominal_bias[:, 1] * p.servo_gain_scale
         return model
 
-    def _result(self, ctrl, state, sensordata) -> WalkResult:
+    def _result(self, model, ctrl, state, sensordata) -> WalkResult:
         s = self.settings
         nq = self.model.nq
         times = state[:, 0]
@@ -315,7 +317,7 @@ class WalkSimulator:
             failure = f"diverged at t = {first_bad * s.timestep_s:.3f} s"
 
         # Step-level arrays with the initial state prepended (index 0 = t 0).
-        sens0 = self._initial_sensordata()
+        sens0 = self._initial_sensordata(model)
         sens = np.vstack([sens0[None], sensordata[:valid_steps]])
         qpos = np.vstack([self.initial_state[1 : 1 + nq][None], state[:valid_steps, 1 : 1 + nq]])
         idx = np.arange(samples + 1) * s.steps_per_sample
@@ -396,7 +398,13 @@ class WalkSimulator:
             contact=contact[idx],
         )
 
-    def _initial_sensordata(self) -> np.ndarray:
-        mujoco.mj_setState(self.model, self.data, self.initial_state, self._state_spec)
-        mujoco.mj_forward(self.model, self.data)
-        return self.data.sensordata.copy()
+    def _initial_sensordata(self, model: mujoco.MjModel) -> np.ndarray:
+        """Sensor values of the initial state under `model` (perturbed masses move the CoM)."""
+        if model is self.model and hasattr(self, "_nominal_sens0"):
+            return self._nominal_sens0
+        mujoco.mj_setState(model, self.data, self.initial_state, self._state_spec)
+        mujoco.mj_forward(model, self.data)
+        sens0 = self.data.sensordata.copy()
+        if model is self.model:
+            self._nominal_sens0 = sens0
+        return sens0
