@@ -1,0 +1,150 @@
+"""The command line as a user meets it: facts, walks, and one-line errors with exit status 2."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from gaitopt.cli.main import main
+
+GAITOPT = [sys.executable, "-m", "gaitopt.cli.main"]
+
+
+def run(*args, cwd=None):
+    """The real command in a subprocess (what a user sees, tracebacks included)."""
+    return subprocess.run([*GAITOPT, *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+class Outcome:
+    def __init__(self, returncode, stdout, stderr):
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
+
+
+def run_here(capsys, monkeypatch, *args, cwd=None):
+    """The same command in this process (fast), exit status and output captured."""
+    if cwd is not None:
+        monkeypatch.chdir(cwd)
+    try:
+        code = main(list(args))
+    except SystemExit as exc:  # argparse's usage errors
+        code = exc.code
+    captured = capsys.readouterr()
+    return Outcome(code, captured.out, captured.err)
+
+
+def test_model_json_has_the_documented_facts():
+    out = run("model", "--json")
+    assert out.returncode == 0
+    facts = json.loads(out.stdout)
+    for key in ("total_mass_kg", "height_mm", "standing_com_height_mm", "toe_joints_per_foot",
+                "toe_stiffness_nmm_per_deg", "servo_joints"):
+        assert key in facts
+    assert facts["toe_joints_per_foot"] == 10 and len(facts["servo_joints"]) == 17
+    flat = json.loads(run("model", "--foot", "flat", "--json").stdout)
+    assert flat["toe_joints_per_foot"] == 0
+
+
+def test_walk_json_prints_the_paper_metrics(tmp_path):
+    out = run("walk", "--json")
+    assert out.returncode == 0
+    m = json.loads(out.stdout.strip().splitlines()[-1])
+    for key in ("forward_mm", "lateral_mm", "yaw_deg", "com_height_mm", "samples", "completed"):
+        assert key in m
+    assert m["completed"] is True and m["samples"] == 240
+    toml = tmp_path / "gait.toml"
+    toml.write_text("x = [" + ", ".join(["0.0"] * 16) + "]\n")
+    out = run("walk", "--params", str(toml), "--foot", "flat", "--json")
+    assert out.returncode == 0 and json.loads(out.stdout)["completed"] is True
+
+
+BAD_PARAMS = {
+    "missing.json": None,
+    "malformed.json": "{not json",
+    "malformed.toml": "x = [1, 2",
+    "short.json": json.dumps({"x": [0.0] * 15}),
+    "nan.json": '{"x": [' + ", ".join(["NaN"] + ["0"] * 15) + "]}",
+    "inf.json": '{"x": [' + ", ".join(["Infinity"] + ["0"] * 15) + "]}",
+    "text.json": json.dumps({"x": ["a"] + [0.0] * 15}),
+    "unknown.json": json.dumps({"x": [0.0] * 16, "speed": 3}),
+    "nokey.json": json.dumps({"y": [0.0] * 16}),
+    "list.json": json.dumps([0.0] * 16),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_PARAMS))
+def test_bad_params_file_is_one_line_exit_2(tmp_path, name, capsys, monkeypatch):
+    path = tmp_path / name
+    if BAD_PARAMS[name] is not None:
+        path.write_text(BAD_PARAMS[name])
+    out = run_here(capsys, monkeypatch, "walk", "--params", str(path))
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("gaitopt: error: params") and "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize("args,field", [
+    (["walk", "--foot", "wooden"], "--foot"),
+    (["optimize", "--method", "magic", "--out", "X"], "--method"),
+    (["optimize", "--budget", "0", "--out", "X"], "budget"),
+    (["optimize", "--budget", "-5", "--out", "X"], "budget"),
+    (["optimize", "--budget", "ten", "--out", "X"], "budget"),
+    (["optimize", "--workers", "1000", "--out", "X"], "workers"),
+    (["optimize", "--workers", "threads:0", "--out", "X"], "workers"),
+    (["optimize", "--seed", "-1", "--out", "X"], "seed"),
+    (["optimize", "--max-slip", "nan", "--out", "X"], "max-slip"),
+    (["verify", "--params", "nope.json"], "params"),
+    (["verify"], "source"),
+])
+def test_bad_flags_are_one_line_exit_2_and_write_nothing(tmp_path, args, field, capsys, monkeypatch):
+    out = run_here(capsys, monkeypatch, *args, cwd=tmp_path)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0] and "Traceback" not in out.stderr
+    assert not (tmp_path / "X" / "run.db").exists()
+
+
+BAD_CONFIGS = {
+    "unknown key": ("speed = 3\n", "unknown key 'speed'"),
+    "unknown nested": ("[sao]\nbatchsize = 3\n", "sao.batchsize"),
+    "wrong type": ("budget = \"many\"\n", "budget"),
+    "float for int": ("budget = 10.5\n", "budget"),
+    "out of range": ("[sao]\nbatch_size = 0\n", "sao.batch_size"),
+    "bad choice": ("method = \"magic\"\n", "method"),
+    "bad bounds": ("[bounds]\na1 = [3, -3]\n", "bounds.a1"),
+    "bad bound name": ("[bounds]\nz9 = [0, 1]\n", "bounds.z9"),
+    "nan": ("[simulation]\nfloor_friction = nan\n", "simulation.floor_friction"),
+    "timestep": ("[simulation]\ntimestep_s = 0.0007\n", "timestep_s"),
+    "malformed": ("budget = = 3\n", "not valid TOML"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_CONFIGS))
+def test_bad_config_is_one_line_exit_2(tmp_path, name, capsys, monkeypatch):
+    text, field = BAD_CONFIGS[name]
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(text)
+    out = run_here(capsys, monkeypatch, "optimize", "--config", str(cfg), "--out", str(tmp_path / "X"))
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], lines
+    assert not (tmp_path / "X" / "run.db").exists()
+
+
+def test_errors_reach_the_user_as_one_line_without_traceback(tmp_path):
+    """Through the real console entry point: argparse errors and InputErrors alike."""
+    bad = tmp_path / "bad.json"
+    bad.write_text("{")
+    for args in (["walk", "--params", str(bad)], ["walk", "--foot", "wooden"]):
+        out = run(*args)
+        assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
+
+
+def test_out_dir_that_is_a_file_or_cannot_be_created_is_refused(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("")
+    out = run("optimize", "--budget", "2", "--out", str(f))
+    assert out.returncode == 2 and "out:" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    # /proc refuses new directories even to root: the same path as a read-only or full disk.
+    out = run("optimize", "--budget", "2", "--out", "/proc/gaitopt-test/run")
+    assert out.returncode == 2 and "out: cannot create" in out.stderr
