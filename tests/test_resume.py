@@ -22,7 +22,7 @@ n_models = 2
 first_epochs = 100
 refit_epochs = 20
 """
-BUDGET = 32
+BUDGET = 24
 
 
 def optimize(out, config, *extra, **popen):
@@ -68,7 +68,7 @@ def test_killed_run_resumes_to_exactly_the_budget_with_the_same_result(tmp_path,
     cfg, whole = uninterrupted
     out = tmp_path / "killed"
     proc = optimize(out, cfg)
-    wait_for_rows(out, 18, proc)  # past the initial design, inside the surrogate rounds
+    wait_for_rows(out, 14, proc)  # past the initial design (12), inside the surrogate rounds
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     if sig == signal.SIGINT:

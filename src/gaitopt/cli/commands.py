@@ -6,6 +6,7 @@ import json
 import math
 import os
 import shlex
+import sqlite3
 import sys
 import time
 from pathlib import Path
@@ -105,6 +106,19 @@ def _resume_or_start(store, config, force: bool) -> bool:
     return True
 
 
+def _stored(store) -> int:
+    """Finished simulations in the database (0 if it cannot be read)."""
+    try:
+        return store.count("ok") + store.count("failed")
+    except sqlite3.Error:
+        return 0
+
+
+def _command_line() -> str:
+    """The command as typed, to resume it."""
+    return " ".join(shlex.quote(a) for a in ["gaitopt", *sys.argv[1:]])
+
+
 def _table(metrics: dict, feasible: bool) -> str:
     rows = [("X_f lateral", "lateral_mm", "mm"), ("Z_f forward", "forward_mm", "mm"), ("R_f yaw", "yaw_deg", "deg"),
             ("Y_f CoM height", "com_height_mm", "mm")]
@@ -153,10 +167,14 @@ def cmd_optimize(args) -> int:
                               executor=executor, store=store, callback=bar.update, options=config.method_options())
         except KeyboardInterrupt:
             bar.close()
-            cmd = " ".join(shlex.quote(a) for a in sys.argv)
-            print(f"\ninterrupted: {store.count('ok') + store.count('failed')} simulations are stored in {out / 'run.db'}; "
-                  f"resume with: {cmd}", file=sys.stderr)
+            print(f"\ninterrupted: {_stored(store)} simulations are stored in {out / 'run.db'}; "
+                  f"resume with: {_command_line()}", file=sys.stderr)
             return 130
+        except (sqlite3.OperationalError, OSError) as exc:
+            bar.close()
+            print(f"\ngaitopt: error: cannot write the run ({exc}); {_stored(store)} simulations are stored in "
+                  f"{out / 'run.db'}; free space and resume with: {_command_line()}", file=sys.stderr)
+            return 1
         finally:
             executor.shutdown(wait=False, cancel_futures=True)
         bar.close()

@@ -42,9 +42,17 @@ def max_sensible_workers() -> int:
     return 4 * available_cores()
 
 
+def _ignore_sigint() -> None:
+    """Worker initializer: Ctrl-C stops the client, which stores what finished; workers just end."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def process_pool(workers: int) -> ProcessPoolExecutor:
     """A pool of `workers` processes started with 'spawn' (no inherited threads or locks)."""
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_ignore_sigint)
 
 
 def parse_workers(spec: str | int | None) -> str | int:

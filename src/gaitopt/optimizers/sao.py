@@ -55,8 +55,8 @@ class SaoOptions:
     trust_max: float = 0.8
     #: Exploration weight of the lower confidence bound.
     kappa: float = 1.0
-    de_popsize: int = 10
-    de_maxiter: int = 60
+    de_popsize: int = 8
+    de_maxiter: int = 40
     surrogate: SurrogateOptions = field(default_factory=SurrogateOptions)
 
 

@@ -163,6 +163,12 @@ class Perturbation:
     design_noise_deg: tuple = ()
 
 
+def _not_simulated(reason: str) -> WalkResult:
+    """The result of a walk that could not start: no sample completed."""
+    return WalkResult(forward_mm=0.0, lateral_mm=0.0, yaw_deg=0.0, com_height_mm=0.0, samples=0, completed=False,
+                      failure=reason)
+
+
 class WalkSimulator:
     """Builds the model once and simulates walks of design vectors (Eq. 10, deg)."""
 
@@ -254,11 +260,22 @@ class WalkSimulator:
         for x, p in zip(xs, perturbations):
             if p is not None and p.design_noise_deg:
                 x = x + np.asarray(p.design_noise_deg)
+            if not np.isfinite(x).all():
+                ctrls.append(np.full((self.n_steps, self.model.nu), np.nan))
+                continue
             ctrls.append(self.controls(x, 0.0 if p is None else p.servo_delay_s))
         return self._run(ctrls, perturbations, nthread)
 
     def _run(self, ctrls, perturbations, nthread: int) -> list[WalkResult]:
         start = time.perf_counter()
+        finite = [bool(np.isfinite(c).all()) for c in ctrls]
+        if not all(finite):  # a non-finite design never reaches the engine
+            good = [i for i, ok in enumerate(finite) if ok]
+            done = self._run([ctrls[i] for i in good], [perturbations[i] for i in good], nthread) if good else []
+            out = [_not_simulated("non-finite design vector") for _ in ctrls]
+            for i, r in zip(good, done):
+                out[i] = r
+            return out
         models = [self.model if p is None else self._perturbed_model(p) for p in perturbations]
         spec = mujoco.mjtState.mjSTATE_CTRL
         if any(p is not None and p.push_n for p in perturbations):

@@ -1,0 +1,115 @@
+"""Property-based tests: the walk and the problem never crash, whatever the design; bad configs never pass."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from gaitopt.config import RANGES, load_config
+from gaitopt.errors import InputError
+from gaitopt.problem import DEFAULT_BOUNDS, GaitProblem
+
+PROBLEM = GaitProblem("toed")
+LOW, HIGH = DEFAULT_BOUNDS[:, 0], DEFAULT_BOUNDS[:, 1]
+
+in_bounds = st.lists(st.floats(0.0, 1.0), min_size=16, max_size=16).map(lambda u: LOW + np.array(u) * (HIGH - LOW))
+far_beyond = st.lists(st.floats(-1e4, 1e4, allow_nan=False), min_size=16, max_size=16).map(np.array)
+anything = st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=16, max_size=16).map(np.array)
+
+
+def check_outcome(x):
+    out = PROBLEM.evaluate(x)
+    assert out["penalty"] >= 0.0
+    if out["completed"]:
+        for key in ("forward_mm", "lateral_mm", "yaw_deg", "com_height_mm", "slip_mm", "peak_torque_nm"):
+            assert math.isfinite(out[key]), key
+    else:
+        assert out["samples"] < 240 and out["failure"]
+        assert out["penalty"] >= 1.0  # an incomplete walk is never feasible
+    assert out["feasible"] == (out["penalty"] == 0.0)
+
+
+FAST = settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+LONG = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@FAST
+@given(in_bounds)
+def test_walk_in_bounds_never_raises(x):
+    check_outcome(x)
+
+
+@FAST
+@given(far_beyond)
+def test_walk_far_beyond_bounds_never_raises(x):
+    check_outcome(x)
+
+
+@FAST
+@given(anything)
+def test_walk_of_any_floats_never_raises(x):
+    check_outcome(x)
+
+
+@pytest.mark.slow
+@LONG
+@given(st.one_of(in_bounds, far_beyond))
+def test_walk_never_raises_long(x):
+    check_outcome(x)
+
+
+numeric_fields = sorted(k for k, (lo, hi) in RANGES.items() if lo != hi)
+
+
+def _set(path, value):
+    *parents, leaf = path.split(".")
+    data = node = {}
+    for p in parents:
+        node = node.setdefault(p, {})
+    node[leaf] = value
+    return data
+
+
+@st.composite
+def invalid_config(draw):
+    path = draw(st.sampled_from(numeric_fields))
+    lo, hi = RANGES[path]
+    bad = draw(st.one_of(
+        st.floats(max_value=lo, exclude_max=True, allow_nan=False, allow_infinity=False, min_value=-1e12),
+        st.floats(min_value=hi, exclude_min=True, allow_nan=False, allow_infinity=False, max_value=1e12),
+        st.just(float("nan")), st.just(float("inf")), st.text(max_size=5), st.booleans(),
+    ))
+    return path, bad
+
+
+@settings(max_examples=200, deadline=None)
+@given(invalid_config())
+def test_every_invalid_config_value_is_rejected(case):
+    path, bad = case
+    with pytest.raises(InputError) as err:
+        load_config(None, _flatten(_set(path, bad)))
+    assert path.split(".")[-1] in str(err.value)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.text(alphabet="abcdefghijklmnopqrstuvwxyz_", min_size=1, max_size=12))
+def test_unknown_keys_are_rejected(name):
+    known = {"method", "budget", "seed", "foot", "workers", "scheduler", "max_slip_mm", "robust", "robust_quantile",
+             "bounds", "simulation", "sao", "de", "cmaes", "random", "verify"}
+    if name in known:
+        return
+    with pytest.raises(InputError, match="unknown key"):
+        load_config(None, {name: 1})
+
+
+def _flatten(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}.{k}" if prefix else k
+        if isinstance(v, dict):
+            out.update(_flatten(v, key))
+        else:
+            out[key] = v
+    return out
