@@ -148,3 +148,19 @@ def test_out_dir_that_is_a_file_or_cannot_be_created_is_refused(tmp_path):
     # /proc refuses new directories even to root: the same path as a read-only or full disk.
     out = run("optimize", "--budget", "2", "--out", "/proc/gaitopt-test/run")
     assert out.returncode == 2 and "out: cannot create" in out.stderr
+
+
+def test_example_config_holds_every_option_at_its_default():
+    from pathlib import Path
+
+    from gaitopt.config import RunConfig, load_config, to_dict
+
+    import tomllib
+
+    example = Path(__file__).parents[1] / "configs" / "example.toml"
+    assert to_dict(load_config(example)) == to_dict(RunConfig())
+
+    def keys(d, prefix=""):
+        return {f"{prefix}{k}" for k in d} | {x for k, v in d.items() if isinstance(v, dict) for x in keys(v, f"{prefix}{k}.")}
+
+    assert keys(tomllib.loads(example.read_text())) == keys(to_dict(RunConfig()))

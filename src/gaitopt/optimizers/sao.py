@@ -48,7 +48,9 @@ class SaoOptions:
     #: Simulations per round.
     batch_size: int = 8
     #: Points per round from local perturbations of the best design.
-    local_points: int = 4
+    local_points: int = 5
+    #: Points per round where the ensemble disagrees most (pure exploration; rarely feasible here).
+    explore_points: int = 0
     #: Trust region around the best design: initial, smallest and largest side (fraction of range).
     trust_initial: float = 0.2
     trust_min: float = 0.0125
@@ -187,7 +189,7 @@ def propose_batch(problem, evaluations, ensemble, options: SaoOptions, rng, size
     cloud_score = lcb(cloud) if options.kappa > 0 else mean(cloud)
     n_local = 0
     for j in np.argsort(cloud_score):
-        if n_local >= options.local_points or len(chosen) >= size - 1:
+        if n_local >= options.local_points or len(chosen) >= size - options.explore_points:
             break
         before = len(chosen)
         add(cloud[j], "local")
@@ -198,6 +200,10 @@ def propose_batch(problem, evaluations, ensemble, options: SaoOptions, rng, size
         if len(chosen) >= size:
             break
         add(candidates[j], "disagreement")
+    for j in np.argsort(cloud_score):  # slots left when points collided with the data
+        if len(chosen) >= size:
+            break
+        add(cloud[j], "local")
     while len(chosen) < size:  # only when everything above collided with the data
         add(rng.random(dim), "random")
     return np.array(chosen), tags
@@ -231,6 +237,10 @@ def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, 
     rng = np.random.default_rng(seed)
     n_init = min(evaluator.budget, max(options.min_initial, int(options.initial_fraction * evaluator.budget)))
     U0 = initial_design(problem.dim, n_init, options, rng)
+    n_near = int(round(n_init * options.near_centre_fraction))
+    prior = getattr(problem, "prior_designs", None)
+    if prior is not None and n_near:  # the problem's own idea of where to start near the centre
+        U0[:n_near] = _scaled(problem, prior(_unscaled(problem, U0[:n_near])))
     timings = timings if timings is not None else {}
     timings.setdefault("surrogate_s", [])
     timings.setdefault("simulate_s", [])

@@ -139,6 +139,17 @@ class GaitProblem(Problem):
     def bounds(self) -> np.ndarray:
         return np.column_stack([self.lower, self.upper])
 
+    def prior_designs(self, X: np.ndarray) -> np.ndarray:
+        """Sole-flat versions of designs X: ankle pitch coefficients = knee - hip (clipped to the bounds).
+
+        Used by `sao` for the near-centre part of its initial design: with the sole parallel to the
+        pelvis far more gaits stay upright (DESIGN.md section 7), while the search itself keeps all
+        16 variables of Eq. 10 free.
+        """
+        X = np.array(X, dtype=float, copy=True)
+        X[:, 12:16] = X[:, 8:12] - X[:, 4:8]
+        return np.clip(X, self.lower, self.upper)
+
     def penalty(self, metrics: dict) -> float:
         """P of Eq. 15 (fixed signs) from a walk's metrics."""
         v = violations(metrics["lateral_mm"], metrics["yaw_deg"], metrics["com_height_mm"], metrics["samples"],
