@@ -28,7 +28,8 @@ $(STAMP): requirements.lock pyproject.toml
 setup: system-deps $(STAMP)
 
 demo: setup
-	$(BIN)/gaitopt walk
+	MUJOCO_GL=egl $(BIN)/gaitopt optimize --out $(DEMO_DIR)
+	@echo "report: $(abspath $(DEMO_DIR))/report/index.html"
 
 test: setup
 	MUJOCO_GL=egl $(BIN)/python -m pytest -q
