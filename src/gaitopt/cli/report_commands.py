@@ -1,0 +1,146 @@
+"""Sub-commands `report`, `video` and `view`: what a researcher looks at after a run."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+from ..errors import InputError
+
+FEET = ("toed", "flat")
+
+
+def register(sub) -> None:
+    """Add the report, video and view sub-commands to the `gaitopt` parser."""
+    from ..report.video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_VIEW, DEFAULT_WIDTH, VIEWS
+
+    size = f"{DEFAULT_WIDTH}x{DEFAULT_HEIGHT}"
+    p = sub.add_parser("report", help="write RUN_DIR/report/index.html: table, figures, video, 3-D replay")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (run.db), or a folder of run directories")
+    p.add_argument("--no-video", action="store_true", help="skip rendering the video")
+    p.add_argument("--size", default=size, metavar="WxH", help=f"video frame size, px (default {size})")
+    p.add_argument("--fps", default=str(DEFAULT_FPS), help=f"video frames per second (default {DEFAULT_FPS})")
+    p.add_argument("--view", choices=tuple(VIEWS), default=DEFAULT_VIEW, help="camera of the video")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("video", help="render the walk offscreen into an MP4 (or GIF)")
+    _design_arguments(p)
+    p.add_argument("-o", "--output", default="walk.mp4", metavar="FILE", help="FILE.mp4 or FILE.gif (default walk.mp4)")
+    p.add_argument("--gif", action="store_true", help="write an animated GIF (FILE's suffix becomes .gif)")
+    p.add_argument("--size", default=size, metavar="WxH", help=f"frame size, px (default {size})")
+    p.add_argument("--fps", default=None, help=f"frames per second (default {DEFAULT_FPS}; 25 for a GIF)")
+    p.add_argument("--duration", default=None, metavar="SECONDS", help="render only the first SECONDS of the walk")
+    p.add_argument("--view", choices=tuple(VIEWS), default=DEFAULT_VIEW, help="camera preset, tracking the robot")
+    p.set_defaults(func=cmd_video)
+
+    p = sub.add_parser("view", help="replay the walk in MuJoCo's interactive viewer (needs a display)")
+    _design_arguments(p)
+    p.add_argument("--duration", default=None, metavar="SECONDS", help="close the viewer after SECONDS (default: never)")
+    p.add_argument("--speed", default="1", help="playback speed, 1 = real time")
+    p.set_defaults(func=cmd_view)
+
+
+def _design_arguments(p) -> None:
+    p.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="show the best design of this run (directory)")
+    p.add_argument("--params", metavar="FILE", help="JSON or TOML file with key x (16 numbers, deg)")
+    p.add_argument("--foot", choices=FEET, default=None, help="default: the run's or params file's foot, else toed")
+
+
+def _number(name: str, text, low: float, high: float, unit: str = ""):
+    if text is None:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"{name}: '{text}' is not a number") from None
+    if not math.isfinite(value) or not low <= value <= high:
+        raise InputError(f"{name}: {text} is outside the allowed range {low:g}..{high:g}{unit}")
+    return value
+
+
+def _size(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text or "")
+    if not m:
+        raise InputError(f"size: '{text}' is not WIDTHxHEIGHT in pixels (for example 640x480)")
+    return int(m.group(1)), int(m.group(2))
+
+
+def _design(args):
+    """(Recording, source description) of the design named by RUN_DIR, --params or neither (the default gait)."""
+    from ..gait.params_io import load_params
+    from ..problem.defaults import DEFAULT_GAIT
+    from ..report.recording import record_walk
+    from ..report.runs import find_runs, sim_settings
+
+    if args.run_dir and args.params:
+        raise InputError("run_dir: give either RUN_DIR or --params FILE, not both")
+    settings = None
+    if args.run_dir:
+        runset = find_runs(args.run_dir)
+        run, row = runset.best()
+        if row is None:
+            raise InputError(f"run_dir: '{args.run_dir}' holds no finished simulation yet")
+        x, foot, settings = row.x, run.foot, sim_settings(run.config.get("simulation"))
+        source = f"best design of {run.label} in {run.directory}"
+    elif args.params:
+        x, data = load_params(args.params)
+        foot = data.get("foot", "toed")
+        source = f"design in {args.params}"
+    else:
+        x, foot, source = DEFAULT_GAIT.copy(), "toed", "default gait"
+    foot = args.foot or foot
+    if foot not in FEET:
+        raise InputError(f"foot: '{foot}' is not one of toed, flat")
+    return record_walk(x, foot, settings), f"{source}, {foot} foot"
+
+
+def cmd_report(args) -> int:
+    """`gaitopt report RUN_DIR`: write the offline HTML report and print its path."""
+    from ..report.html import write_report
+
+    width, height = _size(args.size)
+    fps = _number("fps", args.fps, 1, 120)
+    path = write_report(args.run_dir, video=not args.no_video, width=width, height=height, fps=fps, view=args.view)
+    print(path)
+    return 0
+
+
+def cmd_video(args) -> int:
+    """`gaitopt video`: render the walk into an MP4 or GIF file."""
+    from ..report.video import DEFAULT_FPS, check_video_options, write_video
+
+    width, height = _size(args.size)
+    out = Path(args.output)
+    if args.gif:
+        out = out.with_suffix(".gif")
+    if out.suffix.lower() not in (".mp4", ".gif"):
+        raise InputError(f"output: '{out}' must end in .mp4 or .gif")
+    fps = _number("fps", args.fps, 1, 120) or (25.0 if out.suffix.lower() == ".gif" else float(DEFAULT_FPS))
+    duration = _number("duration", args.duration, 0.001, 1e4, " s")
+    check_video_options(width, height, fps, duration, args.view)
+    if not out.parent.exists():
+        raise InputError(f"output: folder '{out.parent}' does not exist")
+    rec, source = _design(args)
+    try:
+        info = write_video(rec, out, width, height, fps, duration, args.view)
+    except RuntimeError as exc:
+        raise InputError(f"{exc}; the setup of `make test` installs the EGL and OSMesa libraries") from None
+    print(f"wrote {info.path}: {info.frames} frames, {info.width}x{info.height} px, {info.fps:g} fps, "
+          f"{info.duration_s:.2f} s of the {source}; render {info.render_s_per_frame * 1e3:.0f} ms per frame "
+          f"(MUJOCO_GL={info.backend}), encoding {info.encode_s:.1f} s")
+    return 0
+
+
+def cmd_view(args) -> int:
+    """`gaitopt view`: replay the walk in MuJoCo's interactive viewer."""
+    from ..report.viewer import NO_DISPLAY_HINT, display_available, view_walk
+
+    duration = _number("duration", args.duration, 0.0, 1e7, " s")
+    speed = _number("speed", args.speed, 0.01, 100.0)
+    if not display_available():  # before simulating anything
+        raise InputError(f"view: no display (DISPLAY is not set); {NO_DISPLAY_HINT}")
+    rec, source = _design(args)
+    shown = view_walk(rec, duration_s=duration, speed=speed)
+    print(f"viewer closed after {shown:.1f} s ({source})")
+    return 0

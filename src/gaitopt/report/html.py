@@ -1,0 +1,340 @@
+"""`RUN_DIR/report/index.html`: one self-contained offline page about a run (or several).
+
+The page embeds everything it shows (figures as PNG data, the video as MP4 data, the replay as
+JSON and a script) and refers to nothing outside itself: it has no http(s) address at all. Beside
+it, the same figures as PNG and SVG, the video as walk.mp4, and report.json (the table, the design
+and the timings, machine-readable).
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime as _dt
+import html
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..errors import InputError
+from ..gait import PARAMETER_NAMES
+from ..problem.defaults import DEFAULT_BOUNDS
+from . import figures as figs
+from .recording import record_walk
+from .replay import REPLAY_HTML, REPLAY_JS, replay_data, replay_json
+from .runs import find_runs, sim_settings
+from .video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_VIEW, DEFAULT_WIDTH, check_video_options, write_video
+
+REPORT_DIR = "report"
+PAGE = "index.html"
+VIDEO = "walk.mp4"
+#: The paper's result (section 4) and constraints (Eq. 11-14): key -> (symbol, label, paper value, constraint, unit).
+TABLE = [
+    ("forward_mm", "Z_f", "forward distance", figs.PAPER_FORWARD_MM, "maximised", "mm"),
+    ("lateral_mm", "X_f", "lateral drift", figs.PAPER_LATERAL_MM, "|X_f| <= 20 (Eq. 11)", "mm"),
+    ("yaw_deg", "R_f", "heading change", figs.PAPER_YAW_DEG, "|R_f| <= 5 (Eq. 12)", "deg"),
+    ("com_height_mm", "Y_f", "final CoM height", None, "Y_f >= 243 (Eq. 13)", "mm"),
+    ("samples", "N", "samples completed", 240, "N = 240 (Eq. 14)", "of 240"),
+]
+EXTRA = [
+    ("slip_mm", "foot slip while in contact, both feet", "mm", 1),
+    ("steps", "steps (landings after a swing)", "", 0),
+    ("double_support_fraction", "double-support fraction", "", 3),
+    ("peak_torque_nm", "peak leg servo torque (limit 1.373)", "N*m", 3),
+    ("cop_margin_mm", "least CoP distance inside the support polygon", "mm", 1),
+]
+_FUNCTIONS = ("roll (hip and ankle)", "hip pitch", "knee pitch", "ankle pitch")
+
+_CSS = """
+body{font-family:system-ui,-apple-system,"Segoe UI",sans-serif;margin:0;background:#f6f7f9;color:#1d2127}
+main{max-width:1240px;margin:0 auto;padding:16px 24px 48px}
+h1{font-size:1.5em;margin:.4em 0 .1em}h2{font-size:1.2em;margin:1.6em 0 .5em;border-bottom:1px solid #ccd;padding-bottom:4px}
+p.sub{color:#555;margin:.2em 0 1em}
+table{border-collapse:collapse;background:#fff;margin:.3em 0 1em;font-size:.92em}
+th,td{border:1px solid #d4d8de;padding:4px 10px;text-align:right}th{background:#eef1f5}
+td.l,th.l{text-align:left}
+.grid{display:flex;flex-wrap:wrap;gap:24px;align-items:flex-start}
+.ok{color:#11772b;font-weight:600}.bad{color:#b3261e;font-weight:600}
+.warn{background:#fff3cd;border:1px solid #e0c36a;padding:8px 12px;margin:8px 0}
+figure{margin:0 0 20px;background:#fff;padding:8px;border:1px solid #d4d8de}
+figure img{max-width:100%;height:auto;display:block}figcaption{font-size:.9em;color:#444;margin-top:4px}
+video{max-width:100%;background:#000}
+.replay canvas{width:100%;max-width:960px;height:auto;background:#dfe7ef;border:1px solid #c5ccd4;cursor:grab}
+.controls{display:flex;gap:12px;align-items:center;flex-wrap:wrap;margin:6px 0}.controls input[type=range]{width:320px}
+.hint{color:#666;font-size:.85em}pre{background:#fff;border:1px solid #d4d8de;padding:8px;overflow:auto;font-size:.85em}
+"""
+
+
+def _e(value) -> str:
+    return html.escape(str(value), quote=True)
+
+
+def _num(value, digits: int = 3) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return _e(value)
+    return f"{v:.{digits}f}" if math.isfinite(v) else "-"
+
+
+def _data_uri(path: Path, mime: str) -> str:
+    return f"data:{mime};base64," + base64.b64encode(path.read_bytes()).decode("ascii")
+
+
+def _bounds(config: dict) -> np.ndarray:
+    b = DEFAULT_BOUNDS.copy()
+    for name, pair in (config.get("bounds") or {}).items():
+        if name in PARAMETER_NAMES:
+            b[PARAMETER_NAMES.index(name)] = pair
+    return b
+
+
+def _utc(timestamp) -> str:
+    if not isinstance(timestamp, (int, float)):
+        return "-"
+    return _dt.datetime.fromtimestamp(timestamp, _dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+
+
+def _results_table(metrics: dict, objective: float, feasible: bool) -> str:
+    rows = ["<table id=\"results\"><tr><th class=l>quantity</th><th>symbol</th><th>gaitopt (MuJoCo)</th>"
+            "<th>paper (Adams)</th><th class=l>constraint</th><th class=l>unit</th></tr>"]
+    for key, symbol, label, paper, constraint, unit in TABLE:
+        digits = 0 if key == "samples" else 3
+        rows.append(f"<tr><td class=l>{_e(label)}</td><td>{symbol}</td><td>{_num(metrics.get(key), digits)}</td>"
+                    f"<td>{_num(paper, digits) if paper is not None else '-'}</td><td class=l>{_e(constraint)}</td>"
+                    f"<td class=l>{_e(unit)}</td></tr>")
+    rows.append(f"<tr><td class=l>objective</td><td>F</td><td>{_num(objective)}</td>"
+                f"<td>{_num(-figs.PAPER_FORWARD_MM)}</td><td class=l>F = -Z_f + 1000 P (Eq. 16)</td><td class=l>mm</td></tr>")
+    verdict = '<span class="ok">yes</span>' if feasible else '<span class="bad">no</span>'
+    rows.append(f"<tr><td class=l>feasible</td><td>P = 0</td><td>{verdict}</td><td>yes</td>"
+                "<td class=l>Eq. 11-14 all hold</td><td class=l></td></tr>")
+    for key, label, unit, digits in EXTRA:
+        rows.append(f"<tr><td class=l>{_e(label)}</td><td></td><td>{_num(metrics.get(key), digits)}</td><td>-</td>"
+                    f"<td class=l></td><td class=l>{_e(unit)}</td></tr>")
+    rows.append("</table>")
+    return "".join(rows)
+
+
+def _runs_table(runset, root: Path) -> str:
+    out = ["<table id=\"runs\"><tr><th class=l>run</th><th class=l>folder</th><th>seed</th><th>budget</th>"
+           "<th>simulations</th><th>failed</th><th>feasible</th><th>best F</th><th>its Z_f, mm</th>"
+           "<th>wall time, s</th><th>s per simulation</th></tr>"]
+    for run in runset.runs:
+        best = run.best()
+        summary = run.info.get("summary", {})
+        failed = sum(1 for r in run.rows if r.status == "failed")
+        feasible = sum(1 for r in run.rows if r.status == "ok" and r.feasible)
+        sims = [r.wall_s for r in run.rows if r.wall_s > 0]
+        folder = "." if run.directory == root else run.directory.relative_to(root).as_posix()
+        out.append(
+            f"<tr><td class=l>{_e(run.label)}</td><td class=l>{_e(folder)}</td><td>{_e(run.config.get('seed', '-'))}</td>"
+            f"<td>{_e(run.config.get('budget', '-'))}</td><td>{len(run.rows)}</td><td>{failed}</td><td>{feasible}</td>"
+            f"<td>{_num(best.objective if best else None)}</td>"
+            f"<td>{_num(best.metrics.get('forward_mm') if best else None, 1)}</td>"
+            f"<td>{_num(summary.get('wall_s'), 1)}</td><td>{_num(np.mean(sims) if sims else None, 3)}</td></tr>")
+    out.append("</table>")
+    return "".join(out)
+
+
+def _design_table(x: np.ndarray, bounds: np.ndarray) -> str:
+    out = ["<table id=\"design\"><tr><th class=l>gait function (Eq. 1)</th>"
+           + "".join(f"<th>{c}</th>" for c in "abcd") + "</tr>"]
+    for i, name in enumerate(_FUNCTIONS):
+        cells = []
+        for j in range(4):
+            k = 4 * i + j
+            cells.append(f"<td>{x[k]:.3f}<br><small>[{bounds[k, 0]:g}, {bounds[k, 1]:g}]</small></td>")
+        out.append(f"<tr><td class=l>{i + 1}: {_e(name)}</td>{''.join(cells)}</tr>")
+    out.append("</table>")
+    return "".join(out)
+
+
+def _kv_table(pairs, table_id: str) -> str:
+    rows = "".join(f"<tr><td class=l>{_e(k)}</td><td class=l>{_e(v)}</td></tr>" for k, v in pairs)
+    return f"<table id=\"{table_id}\">{rows}</table>"
+
+
+def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT,
+                 fps: float = DEFAULT_FPS, view: str = DEFAULT_VIEW, video_duration_s: float | None = None) -> Path:
+    """Write RUN_DIR/report/index.html (and the figures, video and report.json beside it); returns its path.
+
+    Reads the run database(s) only; the best stored design is re-simulated once (deterministic)
+    for the trajectories, and rendered (width x height px, fps frames/s) unless video is False.
+    """
+    started = time.perf_counter()
+    check_video_options(width, height, fps, video_duration_s, view)
+    root = Path(run_dir)
+    runset = find_runs(root)
+    run, row = runset.best()
+    if row is None:
+        raise InputError(f"run_dir: '{root}' holds no finished simulation yet")
+    out = root / REPORT_DIR
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"run_dir: cannot create '{out}': {exc.strerror}") from None
+    timings: dict = {}
+    settings = sim_settings(run.config.get("simulation"))
+    tick = time.perf_counter()
+    rec = record_walk(row.x, run.foot, settings)
+    timings["re-simulation (one walk, every step recorded), s"] = time.perf_counter() - tick
+    warnings = []
+    replayed = rec.result.metrics()
+    stored_forward = row.metrics.get("forward_mm")
+    if stored_forward is not None and abs(replayed["forward_mm"] - stored_forward) > 1e-6:
+        warnings.append(f"The re-simulated walk goes {replayed['forward_mm']:.3f} mm, the database says "
+                        f"{stored_forward:.3f} mm: the code, the settings or MuJoCo changed since the run.")
+    if not row.feasible:
+        warnings.append("No feasible design in this run yet: the report shows the design with the smallest "
+                        "penalized objective.")
+
+    tick = time.perf_counter()
+    figure_paths = figs.write_figures(runset, rec, out)
+    timings["figures (5, PNG and SVG), s"] = time.perf_counter() - tick
+
+    video_info = None
+    video_path = out / VIDEO
+    if video:
+        tick = time.perf_counter()
+        try:
+            video_info = write_video(rec, video_path, width, height, fps, video_duration_s, view)
+        except RuntimeError as exc:  # no OpenGL at all: the rest of the report still stands
+            warnings.append(f"No video: {exc}")
+            print(f"gaitopt report: warning: {exc}", file=sys.stderr)
+        timings["video, whole job (child process), s"] = time.perf_counter() - tick
+        if video_info is not None:
+            timings["video render per frame, s"] = video_info.render_s_per_frame
+            timings["video encoding, s"] = video_info.encode_s
+    tick = time.perf_counter()
+    replay = replay_data(rec)
+    timings["3-D replay data, s"] = time.perf_counter() - tick
+
+    metrics = dict(row.metrics)
+    metrics.update(replayed)
+    page = _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay, warnings, timings)
+    tick = time.perf_counter()
+    (out / PAGE).write_text(page, encoding="utf-8")
+    timings["whole report, s"] = time.perf_counter() - started
+    facts = {
+        "run_dir": str(root), "best_run": str(run.directory), "method": run.method, "foot": run.foot,
+        "x_deg": [float(v) for v in row.x], "names": list(PARAMETER_NAMES), "objective": row.objective,
+        "feasible": row.feasible, "metrics": {k: v for k, v in metrics.items() if isinstance(v, (int, float, str, bool))},
+        "paper": {k: p for k, _, _, p, _, _ in TABLE}, "figures": {k: {f: p.name for f, p in v.items()}
+                                                                  for k, v in figure_paths.items()},
+        "video": video_info.as_dict() if video_info else None, "timings_s": timings, "warnings": warnings,
+    }
+    (out / "report.json").write_text(json.dumps(facts, indent=2, default=_json_default) + "\n")
+    return out / PAGE
+
+
+def _json_default(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    return str(value)
+
+
+def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay, warnings, timings) -> str:
+    import mujoco
+
+    cfg = run.config
+    title = f"gaitopt report: {root.resolve().name}"
+    methods = ", ".join(r.label for r in runset.runs)
+    parts = [f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">"
+             f"<meta name=\"viewport\" content=\"width=device-width,initial-scale=1\">"
+             f"<title>{_e(title)}</title><style>{_CSS}</style></head><body><main>",
+             f"<h1>{_e(title)}</h1>",
+             f"<p class=sub>KHR-3HV, {_e(run.foot)} foot; {len(runset.runs)} run(s): {_e(methods)}. "
+             f"Best design from <b>{_e(run.label)}</b>, simulation #{row.seq}. "
+             f"gaitopt {_e(__version__)}, MuJoCo {_e(mujoco.__version__)}; run started {_e(_utc(run.info.get('created')))}; "
+             f"page written {_e(_utc(time.time()))}.</p>"]
+    for w in warnings:
+        parts.append(f"<div class=warn>{_e(w)}</div>")
+    parts.append("<h2>Result beside the paper's</h2><div class=grid><div>")
+    parts.append(_results_table(metrics, row.objective, row.feasible))
+    parts.append("<p class=sub>The paper simulated the KHR-3HV in Adams and reports X_f, Z_f, R_f of its optimum "
+                 "(section 4); gaitopt's numbers are the re-simulated best stored design.</p></div><div>")
+    verify = run.directory / "verify.json"
+    if verify.is_file():
+        try:
+            v = json.loads(verify.read_text())
+            parts.append(_kv_table([("verification: feasible rate under perturbations", _num(v.get("feasible_rate"), 2)),
+                                    ("verdict", v.get("verdict", "-"))], "verify"))
+        except (OSError, ValueError):
+            pass
+    parts.append("</div></div>")
+    parts.append("<h2>Runs</h2>" + _runs_table(runset, root))
+
+    parts.append("<h2>Video of the walk</h2>")
+    if video_info is not None:
+        parts.append(f"<video id=\"walk-video\" controls autoplay muted loop playsinline width=\"{video_info.width}\" "
+                     f"height=\"{video_info.height}\" src=\"{_data_uri(Path(video_info.path), 'video/mp4')}\"></video>"
+                     f"<p class=sub>{video_info.frames} frames, {video_info.fps:g} fps (real time), "
+                     f"{video_info.width}x{video_info.height} px, MuJoCo offscreen renderer ({_e(video_info.backend)}); "
+                     f"file {VIDEO} beside this page.</p>")
+    else:
+        parts.append("<p class=sub>No video was rendered (see the note above, or make one with "
+                     "<code>gaitopt video RUN_DIR -o walk.mp4</code>).</p>")
+
+    parts.append("<h2>Interactive 3-D replay</h2>" + REPLAY_HTML)
+    parts.append(f"<p class=sub>{len(replay['poses'])} frames every {replay['dt']:g} s of the same walk, drawn in "
+                 "this page (no network, no plug-in).</p>")
+
+    captions = {
+        "fig5_convergence": "Fig. 5: convergence. Best feasible objective F and the forward distance of that design "
+                            "against the number of simulations, one line per run; dashed: the paper's optimum.",
+        "fig6_com": "Fig. 6: CoM trajectory of the best gait, forward, lateral and height against time, and top view.",
+        "fig7_waveforms": "Fig. 7: gait functions over one cycle, commanded (servo targets) and measured (joint angles), "
+                          "both legs.",
+        "fig_contact": "Gait phases: when each foot touches the floor, and the floor's normal force on each foot.",
+        "fig_cop": "Centre of pressure (sum of normal force times contact point over the sum of normal forces, from "
+                   "MuJoCo's contacts), which is the ZMP on flat ground, against the support polygon of the feet on "
+                   "the floor. The paper avoids ZMP design; this is what its kind of gait does to the ZMP.",
+    }
+    parts.append("<h2>Figures</h2>")
+    for name, paths in figure_paths.items():
+        w, h = figs.FIGURE_PX[name]
+        parts.append(f"<figure id=\"{name}\"><img alt=\"{_e(captions[name])}\" width=\"{w}\" height=\"{h}\" "
+                     f"src=\"{_data_uri(paths['png'], 'image/png')}\"><figcaption>{_e(captions[name])} "
+                     f"Files: {_e(paths['png'].name)}, {_e(paths['svg'].name)}.</figcaption></figure>")
+
+    parts.append("<h2>Design vector (Eq. 10), deg</h2>")
+    parts.append(_design_table(np.asarray(row.x, dtype=float), _bounds(cfg)))
+    parts.append("<p class=sub>Each gait function is a + b cos(wt) + c sin(wt) + d cos(2wt), w = 2 pi / 1.2 s; "
+                 "bounds of the search in brackets. x = " + _e(" ".join(f"{v:.4f}" for v in row.x)) + "</p>")
+
+    parts.append("<h2>Settings</h2><div class=grid>")
+    general = [(k, cfg.get(k)) for k in ("method", "budget", "seed", "foot", "workers", "scheduler", "max_slip_mm",
+                                         "robust", "robust_quantile") if k in cfg]
+    parts.append("<div><b>run</b>" + _kv_table(general, "settings-run") + "</div>")
+    parts.append("<div><b>simulation</b>" + _kv_table(sorted((cfg.get("simulation") or {}).items()), "settings-sim")
+                 + "</div>")
+    method_opts = cfg.get(run.method)
+    if isinstance(method_opts, dict):
+        parts.append(f"<div><b>{_e(run.method)} options</b><pre>{_e(json.dumps(method_opts, indent=1))}</pre></div>")
+    parts.append("</div>")
+
+    parts.append("<h2>Timings</h2>")
+    summary = run.info.get("summary", {})
+    sims = [r.wall_s for r in run.rows if r.wall_s > 0]
+    timing_rows = [("optimization wall time (best run), s", _num(summary.get("wall_s"), 1)),
+                   ("simulations in the best run", str(len(run.rows))),
+                   ("mean time per simulation, s", _num(np.mean(sims) if sims else None, 3)),
+                   ("this walk, MuJoCo rollout, s", _num(rec.result.wall_s, 3))]
+    timing_rows += [(k, _num(v, 3)) for k, v in timings.items()]
+    parts.append(_kv_table(timing_rows, "timings"))
+    parts.append(f"<script type=\"application/json\" id=\"replay-data\">{replay_json(replay)}</script>")
+    parts.append(f"<script>{REPLAY_JS}</script>")
+    parts.append("</main></body></html>\n")
+    return "".join(parts)

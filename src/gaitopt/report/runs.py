@@ -1,0 +1,121 @@
+"""Reading finished (or interrupted) runs from a run directory's database, for the report.
+
+A run directory holds `run.db` (and `best.json`); a directory may also hold several runs as
+subdirectories, one `run.db` each (one line per run in Fig. 5). Nothing here optimizes: the
+database is opened read-only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..simulation import SimSettings
+from ..storage.rundb import DB_NAME, RunDatabase
+
+
+@dataclass
+class RunData:
+    """One run as stored: its directory, facts, and every finished simulation in proposal order."""
+
+    directory: Path
+    info: dict
+    #: Finished rows (status ok or failed), seq order.
+    rows: list
+    label: str = ""
+
+    @property
+    def config(self) -> dict:
+        """The run's config (method, foot, budget, seed, simulation settings ...)."""
+        return self.info.get("config", {})
+
+    @property
+    def method(self) -> str:
+        """Optimization method name ('sao', 'de', 'cmaes', 'random'; '?' if unknown)."""
+        return str(self.config.get("method") or self.info.get("method") or "?")
+
+    @property
+    def foot(self) -> str:
+        """Foot variant of the run ('toed' or 'flat')."""
+        return str(self.config.get("foot", "toed"))
+
+    def best(self):
+        """Best feasible row (smallest objective), else the best row of all; None for an empty run."""
+        feasible = [r for r in self.rows if r.status == "ok" and r.feasible]
+        pool = feasible or [r for r in self.rows if r.status == "ok"]
+        return min(pool, key=lambda r: (r.objective, r.seq)) if pool else None
+
+    def history(self) -> dict[str, np.ndarray]:
+        """Per simulation (1-based count): best feasible objective F and forward distance Z_f of that design, mm."""
+        best_f, best_z = math.inf, math.nan
+        objective, forward = [], []
+        for r in self.rows:
+            if r.status == "ok" and r.feasible and r.objective < best_f:
+                best_f = r.objective
+                best_z = float(r.metrics.get("forward_mm", math.nan))
+            objective.append(best_f)
+            forward.append(best_z)
+        n = np.arange(1, len(self.rows) + 1)
+        return {"simulations": n, "objective": np.array(objective, dtype=float), "forward_mm": np.array(forward)}
+
+
+@dataclass
+class RunSet:
+    """All runs found under one directory, and the overall best design among them."""
+
+    root: Path
+    runs: list = field(default_factory=list)
+
+    def best(self):
+        """(run, row) of the overall best: feasible first, then smallest objective; (None, None) if empty."""
+        candidates = [(run, run.best()) for run in self.runs]
+        candidates = [(run, row) for run, row in candidates if row is not None]
+        if not candidates:
+            return None, None
+        return min(candidates, key=lambda c: (not c[1].feasible, c[1].objective))
+
+
+def find_runs(directory: str | Path) -> RunSet:
+    """The runs in `directory`: its own run.db and those of its subdirectories (one level, then two)."""
+    root = Path(directory)
+    if not root.is_dir():
+        raise InputError(f"run_dir: '{root}' is not a directory")
+    paths = []
+    if (root / DB_NAME).is_file():
+        paths.append(root)
+    for depth in ("*", "*/*"):
+        paths += sorted(p.parent for p in root.glob(f"{depth}/{DB_NAME}") if p.is_file())
+    if not paths:
+        raise InputError(f"run_dir: '{root}' holds no {DB_NAME} (nor do its subdirectories); "
+                         "make one with gaitopt optimize --out DIR")
+    runs = []
+    for path in dict.fromkeys(paths):
+        db = RunDatabase.in_directory(path, readonly=True)
+        try:
+            rows = [r for r in db.rows() if r.status in ("ok", "failed")]
+            runs.append(RunData(directory=path, info=db.info(), rows=rows))
+        finally:
+            db.close()
+    _label(runs, root)
+    return RunSet(root=root, runs=runs)
+
+
+def _label(runs: list, root: Path) -> None:
+    """Legend labels: the method, with the seed or folder where two runs share a method."""
+    methods = [r.method for r in runs]
+    for run in runs:
+        run.label = run.method
+        if methods.count(run.method) > 1:
+            seed = run.config.get("seed")
+            rel = run.directory.relative_to(root).as_posix() if run.directory != root else "."
+            run.label = f"{run.method} (seed {seed}, {rel})"
+
+
+def sim_settings(values: dict | None) -> SimSettings:
+    """SimSettings from a stored config's 'simulation' mapping (unknown keys are ignored)."""
+    names = {f.name for f in fields(SimSettings)}
+    return SimSettings(**{k: v for k, v in (values or {}).items() if k in names})

@@ -1,0 +1,96 @@
+"""Offscreen video of a walk: `mujoco.Renderer`, a tracking camera, real time, MP4 or GIF.
+
+MuJoCo picks its OpenGL backend from MUJOCO_GL when it is first imported, so frames are rendered
+in a child process (the script `_render.py`) started with MUJOCO_GL=egl and, when no EGL context
+can be made, again with MUJOCO_GL=osmesa; a MUJOCO_GL the user set is used alone. The child gets
+the recorded motion (joint positions at every physics step, .npz) and the scene (MJCF), renders
+and encodes; a GL crash cannot take the calling process (an optimization run, say) with it.
+
+Frame k shows the state at t = k / fps: the video runs in real time and has floor(duration * fps)
+frames. The camera keeps a fixed direction and follows the CoM averaged over one gait cycle.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from ..errors import InputError
+from ._render import (  # noqa: F401  (re-exported: the rendering API lives in _render)
+    DEFAULT_FPS,
+    DEFAULT_HEIGHT,
+    DEFAULT_VIEW,
+    DEFAULT_WIDTH,
+    LOOKAT_HEIGHT_M,
+    NO_GL_STATUS,
+    VIEWS,
+    Motion,
+    VideoInfo,
+    follow_track,
+    frame_count,
+    render_frames,
+    write_video_here,
+)
+
+#: Largest frame side, px (the offscreen buffer is enlarged to the frame size).
+MAX_SIDE = 1920
+#: Backends tried in order when MUJOCO_GL is not set.
+BACKENDS = ("egl", "osmesa")
+_CHILD = Path(__file__).with_name("_render.py")
+
+
+def check_video_options(width: int, height: int, fps: float, duration_s: float | None = None,
+                        view: str = DEFAULT_VIEW) -> None:
+    """Validate frame size (even, 16..1920 px), fps (1..120) and duration (> 0 s); InputError if bad."""
+    for name, value in (("width", width), ("height", height)):
+        if not isinstance(value, int) or not 16 <= value <= MAX_SIDE or value % 2:
+            raise InputError(f"{name}: {value} is not allowed (an even number of pixels, 16..{MAX_SIDE})")
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 1 <= fps <= 120):
+        raise InputError(f"fps: {fps} is outside the allowed range 1..120")
+    if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
+        raise InputError(f"duration: {duration_s} is not allowed (a positive number of seconds)")
+    if view not in VIEWS:
+        raise InputError(f"view: '{view}' is not one of {', '.join(VIEWS)}")
+
+
+def write_video(rec, path: str | Path, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT,
+                fps: float = DEFAULT_FPS, duration_s: float | None = None, view: str = DEFAULT_VIEW,
+                show_robot: bool = True, timeout_s: float = 900.0) -> VideoInfo:
+    """Render a recorded walk (Recording or Motion) into `path` (.mp4 or .gif) in a child process."""
+    from ..robot import robot_params
+    from ..robot.model import scene_xml
+
+    check_video_options(width, height, fps, duration_s, view)
+    path = Path(path)
+    if path.suffix.lower() not in (".mp4", ".gif"):
+        raise InputError(f"output: '{path}' must end in .mp4 or .gif")
+    if not path.parent.exists():
+        raise InputError(f"output: folder '{path.parent}' does not exist")
+    user_gl = os.environ.get("MUJOCO_GL", "").strip()
+    backends = (user_gl,) if user_gl else BACKENDS
+    errors = []
+    with tempfile.TemporaryDirectory(prefix="gaitopt-video-") as tmp:
+        motion = Motion.of(rec)
+        motion.save(Path(tmp) / "motion.npz")
+        (Path(tmp) / "scene.xml").write_text(scene_xml(robot_params(motion.foot)))
+        job = {"motion": str(Path(tmp) / "motion.npz"), "model": str(Path(tmp) / "scene.xml"), "path": str(path),
+               "width": width, "height": height, "fps": fps, "duration_s": duration_s, "view": view,
+               "show_robot": show_robot}
+        for backend in backends:
+            env = {**os.environ, "MUJOCO_GL": backend}
+            if not user_gl:
+                env.pop("PYOPENGL_PLATFORM", None)
+            proc = subprocess.run([sys.executable, str(_CHILD)], input=json.dumps(job), env=env, capture_output=True,
+                                  text=True, timeout=timeout_s)
+            if proc.returncode == 0:
+                return VideoInfo(**json.loads(proc.stdout.strip().splitlines()[-1]))
+            last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
+            errors.append(f"MUJOCO_GL={backend}: {last}")
+            if proc.returncode != NO_GL_STATUS:
+                break
+    raise RuntimeError("video: rendering failed (" + "; ".join(errors) + ")")
