@@ -153,6 +153,10 @@ def cmd_optimize(args) -> int:
     config = load_config(args.config, overrides)
     workers = None if config.workers == "auto" else config.workers
     parse_workers(workers)  # validate before anything is written
+    if config.scheduler:
+        from ..executors.dask import parse_scheduler
+
+        parse_scheduler(config.scheduler)
     out = Path(args.out)
     _check_out_dir(out)
     problem = build_problem(config)
