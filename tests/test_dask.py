@@ -184,25 +184,30 @@ def _cached_simulators() -> int:
 
 
 def test_a_design_that_kills_every_worker_is_recorded_as_failed(tmp_path):
-    # One LHS design of four lies in x0 > 0.75: it ends the worker process that runs it.
+    """The deadly design runs alone in its batch, so no innocent design shares its dying workers."""
     def deadly(x):
         """x0 > 0.75: SIGKILL the process running it; else a sphere."""
         if x[0] > 0.75:
             os.kill(os.getpid(), signal.SIGKILL)
         return float(np.sum(np.asarray(x) ** 2))
 
+    from gaitopt.optimizers import Evaluator
+
     problem = FunctionProblem(deadly, [(0.0, 1.0)] * 2)
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
         ex = make_executor(scheduler="local:2")
     store = RunDatabase.in_directory(tmp_path)
     try:
-        r = gaitopt.minimize(problem, method="random", budget=4, seed=0, executor=ex, store=store,
-                             options=RandomOptions(batch_size=4))
+        ev = Evaluator(problem, budget=4, executor=ex, store=store)
+        ev.evaluate([np.array([0.1, 0.2])])
+        ev.evaluate([np.array([0.9, 0.5])])
+        ev.evaluate([np.array([0.3, 0.4]), np.array([0.5, 0.6])])
         rows = store.rows()
+        nfev = ev.nfev
     finally:
         ex.shutdown()
         store.close()
-    assert r.nfev == 4 == len(rows)
+    assert nfev == 4 == len(rows)
     failed = [row for row in rows if row.status == "failed"]
     assert len(failed) == 1 and failed[0].x[0] > 0.75 and "KilledWorker" in failed[0].error
     ok = [row for row in rows if row.status == "ok"]

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import sys
+
 import math
 import re
 from pathlib import Path
@@ -140,7 +143,19 @@ def cmd_view(args) -> int:
     speed = _number("speed", args.speed, 0.01, 100.0)
     if not display_available():  # before simulating anything
         raise InputError(f"view: no display (DISPLAY is not set); {NO_DISPLAY_HINT}")
+    if os.environ.get("MUJOCO_GL", "glfw").lower() not in ("", "glfw"):
+        # An offscreen backend (egl, osmesa) was chosen when mujoco was imported; the window needs GLFW,
+        # so the process becomes a fresh interpreter with the offscreen choice removed (exec, not a child:
+        # tearing down an EGL context on an X display can crash at exit).
+        env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.execve(sys.executable, [sys.executable, "-m", "gaitopt.cli.main", *sys.argv[1:]], env)
     rec, source = _design(args)
     shown = view_walk(rec, duration_s=duration, speed=speed)
     print(f"viewer closed after {shown:.1f} s ({source})")
-    return 0
+    # mujoco.viewer's render thread can crash while the interpreter tears down (seen as exit 139
+    # under Xvfb); everything is done and flushed, so leave without the teardown.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
