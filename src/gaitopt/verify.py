@@ -72,8 +72,8 @@ def verify_design(x, foot: str = "toed", settings: SimSettings | None = None, sa
     x = np.asarray(x, dtype=float)
     problem = GaitProblem(foot=foot, settings=settings, max_slip_mm=max_slip_mm)
     sim = WalkSimulator(foot, settings)
-    nominal = problem.score(_with_completion(sim.walk(x).metrics()))
-    half = problem.score(_with_completion(WalkSimulator(foot, settings.halved()).walk(x).metrics()))
+    nominal = problem.score_walk(sim.walk(x))
+    half = problem.score_walk(WalkSimulator(foot, settings.halved()).walk(x))
     changes = {k: abs(half[k] - nominal[k]) for k in DT_TOLERANCE}
     dt_ok = all(changes[k] <= tol for k, tol in DT_TOLERANCE.items())
     perturbations = draw_perturbations(samples, sim.model.nbody, seed)
@@ -108,17 +108,12 @@ def score_perturbed(problem: GaitProblem, sim: WalkSimulator, result) -> dict:
     Scaling link masses moves the standing CoM by several mm; the 243 mm bound is meant to catch
     a fall, not a heavier shank, so Y_f is compared after removing that shift (both are stored).
     """
-    metrics = _with_completion(result.metrics())
+    metrics = problem.score_walk(result)
     shift = float(result.com_mm[0, 2] - sim.standing_com_height_mm)
     metrics["com_height_raw_mm"] = metrics["com_height_mm"]
     metrics["standing_shift_mm"] = shift
     metrics["com_height_mm"] = metrics["com_height_mm"] - shift
     return problem.score(metrics)
-
-
-def _with_completion(metrics: dict) -> dict:
-    metrics["completion"] = metrics["samples"] / 240
-    return metrics
 
 
 def _scalars(metrics: dict) -> dict:

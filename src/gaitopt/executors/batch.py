@@ -26,7 +26,6 @@ from concurrent.futures import Executor, Future, ThreadPoolExecutor
 import numpy as np
 
 from ..problem.problem import GaitProblem, Problem, evaluate_task, simulator_for
-from ..simulation.walk import FULL_SAMPLES
 
 #: Designs per rollout call by default (bounds the memory of one call to about 100 MB).
 DEFAULT_CHUNK = 16
@@ -39,9 +38,7 @@ def batchable(problem: Problem) -> bool:
 
 def outcome_from_walk(problem: GaitProblem, result, wall_s: float) -> dict:
     """The outcome dict of one walk, as `evaluate_task(problem, x)` would return it; wall_s in s."""
-    metrics = result.metrics()
-    metrics["completion"] = metrics["samples"] / FULL_SAMPLES
-    out = problem.score(metrics)
+    out = problem.score_walk(result)
     out["status"] = "ok"
     out["wall_s"] = wall_s
     return out

@@ -162,11 +162,14 @@ class GaitProblem(Problem):
         return {**metrics, "penalty": penalty, "objective": float(penalised_objective(metrics["forward_mm"], penalty, self.gamma)),
                 "feasible": penalty == 0.0}
 
-    def evaluate(self, x: np.ndarray, perturbation: Perturbation | None = None) -> dict:
-        result = simulator_for(self.foot, self.settings).walk(np.asarray(x, dtype=float), perturbation)
+    def score_walk(self, result) -> dict:
+        """A WalkResult's metrics with completion (N / 240), penalty, objective and feasible."""
         metrics = result.metrics()
         metrics["completion"] = metrics["samples"] / FULL_SAMPLES
         return self.score(metrics)
+
+    def evaluate(self, x: np.ndarray, perturbation: Perturbation | None = None) -> dict:
+        return self.score_walk(simulator_for(self.foot, self.settings).walk(np.asarray(x, dtype=float), perturbation))
 
     def objective_from_responses(self, responses: np.ndarray) -> np.ndarray:
         r = np.asarray(responses, dtype=float)
