@@ -129,6 +129,9 @@ def main() -> None:
     for name, r in zip(names, default_rows):
         print(f"  {name:12} Z_f {r['forward_mm']:7.1f}  X_f {r['lateral_mm']:6.1f}  R_f {r['yaw_deg']:6.2f}  "
               f"Y_f {r['com_height_mm']:6.1f}  slip {r['slip_mm']:6.1f}")
+    print("\ngaits (deg, Eq. 10 order):")
+    for name, x in gaits.items():
+        print(f"  {name}: {json.dumps([round(float(v), 6) for v in x])}")
 
 
 if __name__ == "__main__":

@@ -14,9 +14,16 @@ from gaitopt.storage import RunDatabase
 from gaitopt.storage.rundb import RunDatabase as DB
 
 
+def fast_config(directory):
+    """Bookkeeping tests: the fast (unconverged) integrator keeps them quick; physics is tested elsewhere."""
+    path = directory / "fast.toml"
+    path.write_text('[simulation]\nintegrator = "implicitfast"\n')
+    return path
+
+
 def optimize_cmd(out, *extra):
     return [sys.executable, "-m", "gaitopt.cli.main", "optimize", "--method", "random", "--seed", "1",
-            "--out", str(out), "--no-report", "--no-verify", "--json", *extra]
+            "--out", str(out), "--no-report", "--no-verify", "--json", "--config", str(fast_config(out.parent)), *extra]
 
 
 def rows(out):
@@ -55,7 +62,7 @@ def test_worker_process_killed_mid_run_loses_and_repeats_nothing(tmp_path):
 def test_disk_full_is_reported_without_losing_rows(tmp_path, monkeypatch, capsys):
     out = tmp_path / "run"
     args = ["optimize", "--method", "random", "--seed", "1", "--budget", "24", "--workers", "serial", "--out", str(out),
-            "--no-report", "--no-verify"]
+            "--no-report", "--no-verify", "--config", str(fast_config(tmp_path))]
     real_finish = DB.finish
     calls = {"n": 0}
 

@@ -12,7 +12,10 @@ import pytest
 
 from gaitopt.storage import RunDatabase
 
+# Bookkeeping tests: the fast (unconverged) integrator keeps them quick; physics is tested elsewhere.
 FAST = """
+[simulation]
+integrator = "implicitfast"
 [sao]
 batch_size = 4
 min_initial = 12

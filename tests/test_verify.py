@@ -8,14 +8,17 @@ import numpy as np
 import gaitopt
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.problem.problem import RobustGaitProblem
+from gaitopt.simulation import SimSettings
 from gaitopt.verify import draw_perturbations, verify_design
 
 FIXTURE = Path(__file__).parent / "fixtures" / "one_timestep_gait.json"
 
 
 def test_gait_that_only_works_at_one_time_step_is_caught():
+    """Found by sao under implicitfast at 1 ms (the setting before the convergence study): walks there,
+    fails at 0.5 ms. verify must say so."""
     x = np.array(json.loads(FIXTURE.read_text())["x"])
-    v = verify_design(x, "toed", samples=0)
+    v = verify_design(x, "toed", SimSettings(integrator="implicitfast"), samples=0)
     assert v["nominal"]["feasible"] is True
     assert v["dt_half"]["feasible"] is False
     assert v["dt_half_within_tolerance"] is False

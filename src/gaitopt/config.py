@@ -26,7 +26,7 @@ from .robot.model import FOOT_NAMES
 from .simulation.walk import SimSettings
 
 #: Default simulation budget of `gaitopt optimize` (chosen so the demo fits in minutes on 2 cores).
-DEFAULT_BUDGET = 1000
+DEFAULT_BUDGET = 600
 MAX_BUDGET = 1_000_000
 
 

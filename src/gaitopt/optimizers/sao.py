@@ -264,6 +264,7 @@ def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, 
             evaluations = list(seen.values())
             X = _scaled(problem, np.array([e.x for e in evaluations]))
             ensemble.fit(X, _responses(problem, evaluations))
+            fitted = time.perf_counter()
             size = min(options.batch_size, evaluator.budget - len(seen))
             U, tags = propose_batch(problem, evaluations, ensemble, options, np.random.default_rng([seed, round_index]), size,
                                     trust)
@@ -272,6 +273,8 @@ def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, 
             trust, successes, failures = next_trust_length(trust, _best_score(seen.values()) < best_before,
                                                            successes, failures, options)
             timings["surrogate_s"].append(mid - start)
+            timings.setdefault("fit_s", []).append(fitted - start)
+            timings.setdefault("propose_s", []).append(mid - fitted)
             timings["simulate_s"].append(time.perf_counter() - mid)
             round_index += 1
     except BudgetExhausted:

@@ -53,11 +53,15 @@ _CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCo
 
 @dataclass(frozen=True)
 class SimSettings:
-    """Integrator and contact settings of a walk; defaults chosen by benchmarks/convergence.py."""
+    """Integrator and contact settings of a walk; defaults chosen by benchmarks/convergence.py.
+
+    RK4 at 1 ms is the default because it is the setting whose metrics stay put when the step is
+    halved (docs/convergence.md); Euler and implicitfast still moved yaw by degrees at 0.25 ms.
+    """
 
     #: Integrator time step, s.
     timestep_s: float = 0.001
-    integrator: str = "implicitfast"
+    integrator: str = "rk4"
     cone: str = "pyramidal"
     #: Sliding friction of sole on floor (MuJoCo takes the larger of the two geoms' values).
     floor_friction: float = 0.8
