@@ -32,6 +32,7 @@ import numpy as np
 from gaitopt.executors import make_executor
 from gaitopt.optimizers.minimize import METHODS, minimize
 from gaitopt.problem.problem import GaitProblem
+from gaitopt.simulation import SimSettings
 from gaitopt.storage import RunDatabase
 
 #: The paper's best forward distance, 177.96 mm, rounded: the Z_f every method is timed to.
@@ -188,6 +189,8 @@ def main() -> None:
     parser.add_argument("--target-mm", type=float, default=TARGET_MM)
     parser.add_argument("--out", default="runs/benchmarks", metavar="DIR", help="run databases and the plot")
     parser.add_argument("--quick", action="store_true", help=f"budget {QUICK['budget']}, seeds {QUICK['seeds']}")
+    parser.add_argument("--integrator", default=None, choices=("rk4", "implicitfast", "euler", "implicit"),
+                        help="simulation integrator (default: the project's default setting)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     budget = QUICK["budget"] if args.quick else args.budget
@@ -198,7 +201,8 @@ def main() -> None:
         parser.error(f"methods: {unknown} not in {METHODS}" if unknown else "budget must be >= 1")
     log = (lambda *a: print(*a, file=sys.stderr)) if args.json else print
     out = Path(args.out)
-    problem = GaitProblem(foot=args.foot)
+    settings = SimSettings() if args.integrator is None else SimSettings(integrator=args.integrator)
+    problem = GaitProblem(foot=args.foot, settings=settings)
     executor = make_executor(args.workers, args.scheduler)
     start = time.perf_counter()
     stats: dict = {m: {} for m in methods}

@@ -13,3 +13,12 @@ def toed_sim():
 @pytest.fixture(scope="session")
 def flat_sim():
     return WalkSimulator("flat")
+
+
+def hold_home_controls(sim):
+    """Actuator targets that hold the home pose (legs straight) for a whole walk, rad."""
+    import numpy as np
+
+    ctrl = sim.controls(np.zeros(16))
+    ctrl[:, sim._leg_actuators] = 0.0
+    return ctrl

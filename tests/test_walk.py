@@ -1,6 +1,7 @@
 """The 4.8 s walk: stands, falls when it should, deterministic, diverges gracefully."""
 
 import numpy as np
+from conftest import hold_home_controls
 import pytest
 
 from gaitopt.gait import crouch_design
@@ -8,16 +9,11 @@ from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.simulation import FULL_SAMPLES, SimSettings, WalkSimulator
 
 
-def standing_still(sim):
-    """Hold the home pose: every leg command 0 for the whole walk."""
-    ctrl = sim.controls(np.zeros(16))
-    ctrl[:, sim._leg_actuators] = 0.0
-    return ctrl
 
 
 def test_standing_pose_stays_up_for_the_whole_walk(toed_sim, flat_sim):
     for sim in (toed_sim, flat_sim):
-        r = sim.simulate(standing_still(sim))
+        r = sim.simulate(hold_home_controls(sim))
         assert r.completed and r.samples == FULL_SAMPLES == 240
         assert r.com_mm[:, 2].min() > 243.0
         assert r.com_height_mm > 243.0

@@ -46,7 +46,9 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_verify)
 
 
-def _number(name: str, text: str | None, kind=int):
+def parse_number(name: str, text: str | None, kind=int, low: float | None = None, high: float | None = None,
+                 unit: str = ""):
+    """A flag's text as int or float (None stays None); one-line InputError naming the flag and range."""
     if text is None:
         return None
     try:
@@ -55,7 +57,12 @@ def _number(name: str, text: str | None, kind=int):
         raise InputError(f"{name}: '{text}' is not a {'whole number' if kind is int else 'number'}") from None
     if isinstance(value, float) and not math.isfinite(value):
         raise InputError(f"{name}: {text} is not finite")
+    if (low is not None and value < low) or (high is not None and value > high):
+        raise InputError(f"{name}: {text} is outside the allowed range {low:g}..{high:g}{unit}")
     return value
+
+
+_number = parse_number
 
 
 def _check_out_dir(out: Path) -> None:
@@ -281,12 +288,8 @@ def cmd_verify(args) -> int:
     """`gaitopt verify`: half time step and perturbations; feasibility rate and spreads."""
     from ..verify import verify_design
 
-    samples = _number("samples", args.samples)
-    if not 0 <= samples <= 10000:
-        raise InputError(f"samples: {samples} is outside 0..10000")
-    seed = _number("seed", args.seed)
-    if not 0 <= seed < 2**32:
-        raise InputError(f"seed: {seed} is outside 0..4294967295")
+    samples = parse_number("samples", args.samples, int, 0, 10000)
+    seed = parse_number("seed", args.seed, int, 0, 2**32 - 1)
     x, foot, settings = load_gait_source(args.run_dir, args.params, args.foot)
     report = verify_design(x, foot, settings, samples=samples, seed=seed)
     if args.run_dir:

@@ -51,15 +51,9 @@ def _design_arguments(p) -> None:
 
 
 def _number(name: str, text, low: float, high: float, unit: str = ""):
-    if text is None:
-        return None
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputError(f"{name}: '{text}' is not a number") from None
-    if not math.isfinite(value) or not low <= value <= high:
-        raise InputError(f"{name}: {text} is outside the allowed range {low:g}..{high:g}{unit}")
-    return value
+    from .commands import parse_number
+
+    return parse_number(name, text, float, low, high, unit)
 
 
 def _size(text: str) -> tuple[int, int]:
