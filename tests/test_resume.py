@@ -25,7 +25,7 @@ n_models = 2
 first_epochs = 100
 refit_epochs = 20
 """
-BUDGET = 24
+BUDGET = 36
 
 
 def optimize(out, config, *extra, **popen):
