@@ -27,6 +27,7 @@ from sample_efficiency import TARGET_MM, clean, run_one, run_stats  # noqa: E402
 from gaitopt.executors import make_executor  # noqa: E402
 from gaitopt.optimizers.minimize import METHODS  # noqa: E402
 from gaitopt.problem.problem import GaitProblem  # noqa: E402
+from gaitopt.simulation import SimSettings  # noqa: E402
 
 FEET = ("toed", "flat")
 QUICK_BUDGET = 48
@@ -51,11 +52,11 @@ def best_row(rows):
     return min(pool, key=lambda r: (r.objective, r.seq)) if pool else None
 
 
-def compare(method: str, budget: int, seed: int, executor, out: Path, log=print) -> dict:
+def compare(method: str, budget: int, seed: int, executor, out: Path, log=print, settings=None) -> dict:
     """Optimize each foot and collect the best design's metrics, by foot."""
     result = {}
     for foot in FEET:
-        rows = run_one(GaitProblem(foot=foot), method, seed, budget, executor, out, log)
+        rows = run_one(GaitProblem(foot=foot, settings=settings or SimSettings()), method, seed, budget, executor, out, log)
         best = best_row(rows)
         stats = run_stats(rows, budget, TARGET_MM, foot)
         result[foot] = {
@@ -84,14 +85,17 @@ def main() -> None:
     parser.add_argument("--scheduler", default=None, help="Dask: local:N or tcp://HOST:PORT")
     parser.add_argument("--out", default="runs/benchmarks", metavar="DIR")
     parser.add_argument("--quick", action="store_true", help=f"budget {QUICK_BUDGET}")
+    parser.add_argument("--integrator", default=None, choices=("rk4", "implicitfast", "euler", "implicit"),
+                        help="simulation integrator (default: the project's default setting)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
+    settings = SimSettings() if args.integrator is None else SimSettings(integrator=args.integrator)
     budget = QUICK_BUDGET if args.quick else args.budget
     log = (lambda *a: print(*a, file=sys.stderr)) if args.json else print
     executor = make_executor(args.workers, args.scheduler)
     start = time.perf_counter()
     try:
-        feet = compare(args.method, budget, args.seed, executor, Path(args.out), log)
+        feet = compare(args.method, budget, args.seed, executor, Path(args.out), log, settings)
     finally:
         executor.shutdown(wait=True)
     diff = {key: feet["toed"][key] - feet["flat"][key] for _, key, _ in FIELDS}
