@@ -297,8 +297,13 @@ def test_report_opens_in_chromium_without_errors_or_network(report, recording):
         browser.wait_for("Page.loadEventFired")
         time.sleep(1.0)  # let the replay animate and the video load
         table = browser.evaluate("document.getElementById('results').innerText")
-        video = browser.evaluate("(function(v){return [v.readyState, v.videoWidth, v.videoHeight, !!v.error]})"
-                                 "(document.getElementById('walk-video'))")
+        deadline = time.time() + 20.0  # decoding the first frame can take seconds on a busy machine
+        while True:
+            video = browser.evaluate("(function(v){return [v.readyState, v.videoWidth, v.videoHeight, !!v.error]})"
+                                     "(document.getElementById('walk-video'))")
+            if video[0] >= 2 or video[3] or time.time() > deadline:
+                break
+            time.sleep(0.25)
         replay = browser.evaluate("[window.gaitoptReplay.frames, window.gaitoptReplay.boxes, "
                                   "window.gaitoptReplay.state.frame]")
         rect = browser.evaluate("(function(r){return [r.left, r.top, r.width, r.height]})"

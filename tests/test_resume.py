@@ -32,7 +32,10 @@ def optimize(out, config, *extra, **popen):
     cmd = [sys.executable, "-m", "gaitopt.cli.main", "optimize", "--method", "sao", "--budget", str(BUDGET),
            "--seed", "3", "--workers", "serial", "--config", str(config), "--out", str(out),
            "--no-report", "--no-verify", "--json", *extra]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
+    # A shell that starts jobs in the background hands them SIGINT ignored, and Python then installs
+    # no KeyboardInterrupt handler: give the child the default disposition, as a terminal would.
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL), **popen)
 
 
 def rows(out):
