@@ -13,7 +13,6 @@ import argparse
 import json
 import time
 
-import numpy as np
 from mujoco import rollout
 
 from gaitopt.problem.defaults import DEFAULT_GAIT

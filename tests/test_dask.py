@@ -20,7 +20,6 @@ import gaitopt  # noqa: E402
 from gaitopt.errors import InputError  # noqa: E402
 from gaitopt.executors import SerialExecutor, make_executor  # noqa: E402
 from gaitopt.executors.dask import DaskExecutor, parse_scheduler  # noqa: E402
-from gaitopt.optimizers.baselines import RandomOptions  # noqa: E402
 from gaitopt.problem.problem import FunctionProblem, GaitProblem  # noqa: E402
 from gaitopt.storage import RunDatabase, design_hash  # noqa: E402
 

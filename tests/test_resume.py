@@ -1,6 +1,5 @@
 """Run database and resume: a killed run ends with exactly the budget, no duplicates, same result."""
 
-import os
 import signal
 import sqlite3
 import subprocess

@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import sys
 
-import math
 import re
 from pathlib import Path
 

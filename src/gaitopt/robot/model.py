@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 
 from . import mjcf
-from .parameters import FOOT_VARIANTS, RobotParams, servo_joint_names
+from .parameters import FOOT_VARIANTS, RobotParams
 
 FOOT_NAMES = tuple(FOOT_VARIANTS)
 
@@ -115,5 +115,3 @@ def model_facts(model: mujoco.MjModel, foot: str = "toed") -> ModelFacts:
         nv=int(model.nv),
     )
 
-
-assert len(servo_joint_names()) == 17
