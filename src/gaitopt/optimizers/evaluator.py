@@ -110,14 +110,14 @@ class Evaluator:
         """
         X = [np.asarray(x, dtype=float) for x in X]
         tags = [tag] * len(X) if isinstance(tag, str) else list(tag)
+        hashes = [design_hash(x) for x in X]
         out: list[Evaluation | None] = [None] * len(X)
-        pending: list[tuple[int, int, np.ndarray]] = []  # (index in X, seq, x)
+        pending: list[tuple[str, int, np.ndarray]] = []  # (hash, seq, x)
         planned: dict[str, int] = {}
         exhausted = False
         used = self.nfev
         new_rows = 0
-        for i, x in enumerate(X):
-            h = design_hash(x)
+        for i, (x, h) in enumerate(zip(X, hashes)):
             if h in self._memory:
                 out[i] = self._memory[h]
                 continue
@@ -137,20 +137,20 @@ class Evaluator:
                     seq = self._next_seq
                 self._next_seq = max(self._next_seq, seq + 1)
             planned[h] = seq
-            pending.append((i, seq, x))
+            pending.append((h, seq, x))
         outcomes = self._run([x for _, _, x in pending])
-        for (i, seq, x), outcome in zip(pending, outcomes):
+        for (h, seq, x), outcome in zip(pending, outcomes):
             ev = Evaluation(x=x, objective=float(outcome.get("objective", math.inf)),
                             feasible=bool(outcome.get("feasible", False)), metrics=outcome, seq=seq,
                             status=outcome.get("status", "ok"))
             if self.store is not None:
                 self.store.finish(seq, outcome)
-            self._memory[design_hash(x)] = ev
-        for i, x in enumerate(X):
-            if out[i] is None and design_hash(x) in self._memory:
-                out[i] = self._memory[design_hash(x)]
+            self._memory[h] = ev
+        for i, h in enumerate(hashes):
+            if out[i] is None and h in self._memory:
+                out[i] = self._memory[h]
         if self.callback is not None and pending:
-            self.callback(self.progress([self._memory[design_hash(x)] for _, _, x in pending]))
+            self.callback(self.progress([self._memory[h] for h, _, _ in pending]))
         if exhausted or (self.remaining == 0 and any(o is None for o in out)):
             raise BudgetExhausted(f"budget of {self.budget} simulations spent")
         return out  # type: ignore[return-value]
