@@ -17,38 +17,15 @@ import json
 import statistics
 from pathlib import Path
 
-from gaitopt.cli.commands import build_problem
-from gaitopt.config import load_config
-from gaitopt.executors import make_executor
-from gaitopt.optimizers import minimize
-from gaitopt.storage import RunDatabase
-from gaitopt.verify import verify_design
+from _runs import optimize_and_verify
 
 
 def one_run(out: Path, seed: int, budget: int, robust: int, workers, samples: int) -> dict:
     """Optimize (resuming from `out` if present), then verify the best gait."""
-    overrides = {"budget": budget, "seed": seed, "objective": "robust" if robust else "paper"}
+    overrides = {"objective": "robust" if robust else "paper"}
     if robust:
         overrides["robust.walks_per_evaluation"] = robust
-    config = load_config(None, overrides)
-    problem = build_problem(config)
-    out.mkdir(parents=True, exist_ok=True)
-    executor = make_executor(workers)
-    try:
-        with RunDatabase.in_directory(out) as store:
-            result = minimize(problem, method="sao", budget=budget, seed=seed, executor=executor, store=store,
-                              options=config.sao)
-    finally:
-        executor.shutdown()
-    row = {"seed": seed, "robust": robust, "nfev": result.nfev, "feasible": result.feasible,
-           "forward_mm": result.metrics.get("forward_mm")}
-    if result.feasible:
-        v = verify_design(result.x, config.foot, config.simulation, samples=samples)
-        row.update(verified_feasible_rate=v["feasible_rate"], verified_forward_median_mm=v["forward_mm"]["median"],
-                   dt_half_ok=v["dt_half_within_tolerance"], verdict=v["verdict"])
-    else:
-        row.update(verified_feasible_rate=0.0, verified_forward_median_mm=None, dt_half_ok=False, verdict="none found")
-    return row
+    return {"robust": robust, **optimize_and_verify(out, overrides, seed, budget, workers, samples)}
 
 
 def main() -> None:

@@ -24,3 +24,24 @@ def hold(sim, perturbation=None):
     """The trajectory of the robot holding its home pose (legs straight) for a whole walk, and its metrics."""
     traj = sim.simulate(sim.hold_controls(), perturbation)
     return traj, walk_metrics(traj)
+
+
+class CliOutcome:
+    def __init__(self, returncode, stdout, stderr):
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
+
+
+@pytest.fixture
+def run_cli(capsys):
+    """Run `gaitopt ARGS...` in this process: its exit status and captured output."""
+    from gaitopt.cli.main import main
+
+    def run(*args):
+        try:
+            code = main(list(args))
+        except SystemExit as exc:  # argparse's usage errors
+            code = exc.code
+        captured = capsys.readouterr()
+        return CliOutcome(code, captured.out, captured.err)
+
+    return run

@@ -6,6 +6,7 @@ import sys
 
 import pytest
 
+from conftest import CliOutcome
 from gaitopt.cli.main import main
 
 GAITOPT = [sys.executable, "-m", "gaitopt.cli.main"]
@@ -14,11 +15,6 @@ GAITOPT = [sys.executable, "-m", "gaitopt.cli.main"]
 def run(*args, cwd=None):
     """The real command in a subprocess (what a user sees, tracebacks included)."""
     return subprocess.run([*GAITOPT, *args], capture_output=True, text=True, cwd=cwd, timeout=300)
-
-
-class Outcome:
-    def __init__(self, returncode, stdout, stderr):
-        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
 
 
 def run_here(capsys, monkeypatch, *args, cwd=None):
@@ -30,7 +26,7 @@ def run_here(capsys, monkeypatch, *args, cwd=None):
     except SystemExit as exc:  # argparse's usage errors
         code = exc.code
     captured = capsys.readouterr()
-    return Outcome(code, captured.out, captured.err)
+    return CliOutcome(code, captured.out, captured.err)
 
 
 def test_model_json_has_the_documented_facts():

@@ -16,6 +16,7 @@ import numpy as np
 
 from .errors import InputError, read_user_toml
 from .gait.functions import PARAMETER_NAMES
+from .gait.space import CLEARANCE_VARIABLES, CYCLE_VARIABLES, GYRO_VARIABLES, STABILIZERS
 from .optimizers.baselines import CmaesOptions, DeOptions, RandomOptions
 from .optimizers.minimize import METHODS
 from .optimizers.peers import NevergradOptions, OptunaGpOptions, OptunaTpeOptions
@@ -75,7 +76,8 @@ class RunConfig:
     objective: str = "robust"
     #: Offer the problem's prior designs to the method first (the same for every method; --no-prior: off).
     prior: bool = True
-    #: Per-variable bounds overrides, deg: name -> [low, high].
+    #: Per-variable bounds overrides, in the variable's unit (deg; s for cycle_s and the gyro gains):
+    #: name -> [low, high].
     bounds: dict = field(default_factory=dict)
     simulation: SimSettings = field(default_factory=SimSettings)
     sao: SaoOptions = field(default_factory=SaoOptions)
@@ -91,11 +93,8 @@ class RunConfig:
     verify: VerifyOptions = field(default_factory=VerifyOptions)
 
     def bounds_array(self) -> np.ndarray:
-        """(16, 2) bounds with the overrides applied, deg."""
-        b = DEFAULT_BOUNDS.copy()
-        for name, (lo, hi) in self.bounds.items():
-            b[PARAMETER_NAMES.index(name)] = (lo, hi)
-        return b
+        """(dim, 2) bounds of the run's gait space (simulation.gait) with the overrides applied."""
+        return design_bounds(self.simulation.gait, self.bounds)
 
     def method_options(self):
         """The options dataclass of the chosen method (table `optuna_tpe` for method optuna-tpe)."""
@@ -188,6 +187,7 @@ CHOICES = {
     "simulation.cone": tuple(CONES),
     "simulation.solver": tuple(SOLVERS),
     "simulation.jacobian": tuple(JACOBIANS),
+    "simulation.gait.stabilizer": STABILIZERS,
     "de.strategy": ("best1bin", "rand1bin", "currenttobest1bin", "best2bin", "rand2bin"),
 }
 
@@ -253,18 +253,35 @@ def _build(cls, mapping: dict, prefix: str = "", base=None):
         raise InputError(f"config: {prefix or 'run'}: {exc}") from None
 
 
+def design_bounds(space, overrides: dict) -> np.ndarray:
+    """(dim, 2) bounds of a gait space: the defaults, with overrides (name -> (low, high)) applied."""
+    b = np.vstack([DEFAULT_BOUNDS, space.extra_bounds()])
+    for name, (lo, hi) in overrides.items():
+        if name not in space.names:
+            raise InputError(f"config: bounds.{name}: the gait space {space.describe()} has no such variable")
+        b[space.names.index(name)] = (lo, hi)
+    return b
+
+
+#: Every design variable a bounds override may name (the paper's 16 and each extension's).
+BOUND_NAMES = PARAMETER_NAMES + tuple(
+    v[0] for v in CLEARANCE_VARIABLES + CYCLE_VARIABLES + GYRO_VARIABLES)
+
+
 def _bounds(value) -> dict:
     if not isinstance(value, dict):
         raise InputError("config: [bounds] must be a table of name = [low, high]")
     out = {}
     for name, pair in value.items():
-        if name not in PARAMETER_NAMES:
-            raise InputError(f"config: unknown key 'bounds.{name}' (allowed: {', '.join(PARAMETER_NAMES)})")
+        if name not in BOUND_NAMES:
+            raise InputError(f"config: unknown key 'bounds.{name}' (allowed: {', '.join(BOUND_NAMES)})")
         if not isinstance(pair, (list, tuple)) or len(pair) != 2:
             raise InputError(f"config: bounds.{name} = {pair!r} must be [low, high]")
         lo, hi = (_check_number(f"bounds.{name}", v, float) for v in pair)
         if not -180.0 <= lo < hi <= 180.0:
-            raise InputError(f"config: bounds.{name} = [{lo}, {hi}] must satisfy -180 <= low < high <= 180 deg")
+            raise InputError(f"config: bounds.{name} = [{lo}, {hi}] must satisfy -180 <= low < high <= 180")
+        if name == "cycle_s" and not 0.1 <= lo < hi <= 10.0:
+            raise InputError(f"config: bounds.cycle_s = [{lo}, {hi}] must lie in [0.1, 10] s")
         out[name] = (lo, hi)
     return out
 

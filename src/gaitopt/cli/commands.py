@@ -36,6 +36,12 @@ def register(sub) -> None:
     p.add_argument("--robust", type=str, default=None, metavar="K",
                    help="K walks per candidate for the robust objective (default 5)")
     p.add_argument("--no-prior", action="store_true", help="start every method blind: no prior designs")
+    p.add_argument("--clearance", action="store_true", default=None,
+                   help="widen the design: knee and ankle sin(2wt) terms e3, e4 (deg)")
+    p.add_argument("--free-cycle", action="store_true", default=None,
+                   help="widen the design: the gait cycle cycle_s as a design variable (s)")
+    p.add_argument("--stabilizer", choices=("none", "gyro"), default=None,
+                   help="gyro: torso pitch/roll rate fed back to hips and ankles, four gains as design variables")
     p.add_argument("--servo", metavar="SERVO.toml", default=None, help="servo model from `gaitopt sysid`")
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--force", action="store_true", help="resume DIR even if its config differs")
@@ -148,6 +154,9 @@ def cmd_optimize(args) -> int:
         "max_slip_mm": parse_number("max-slip", args.max_slip, float),
         "objective": args.objective,
         "robust.walks_per_evaluation": parse_number("robust", args.robust, int, 1, 100),
+        "simulation.gait.clearance": args.clearance,
+        "simulation.gait.free_cycle": args.free_cycle,
+        "simulation.gait.stabilizer": args.stabilizer,
     }
     overrides.update(servo_overrides(args.servo))
     config = load_config(args.config, overrides)
@@ -184,7 +193,7 @@ def cmd_optimize(args) -> int:
         finally:
             executor.shutdown(wait=False, cancel_futures=True)
         bar.close()
-        save_params(out / "best.json", result.x, foot=config.foot, method=config.method, seed=config.seed,
+        save_params(out / "best.json", result.x, space=config.simulation.gait, foot=config.foot, method=config.method, seed=config.seed,
                     objective=result.fun, feasible=result.feasible,
                     metrics={k: v for k, v in result.metrics.items() if isinstance(v, (int, float, bool, str))})
         summary = {

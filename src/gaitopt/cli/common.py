@@ -46,7 +46,7 @@ def add_gait_arguments(p, run_dir_optional: bool = True) -> None:
     """RUN_DIR, --params, --foot and --config: where a gait and its physics come from."""
     p.add_argument("run_dir", nargs="?" if run_dir_optional else None, metavar="RUN_DIR",
                    help="the best design of this run (directory)")
-    p.add_argument("--params", metavar="FILE", help="JSON or TOML file with key x (16 numbers, deg)")
+    p.add_argument("--params", metavar="FILE", help="JSON or TOML file with key x (16 numbers, deg, and a widened space's extras)")
     p.add_argument("--foot", choices=FEET, default=None, help="default: the run's or params file's foot, else toed")
     p.add_argument("--config", metavar="FILE.toml", default=None,
                    help="simulate under this file's [simulation] settings")
@@ -54,9 +54,14 @@ def add_gait_arguments(p, run_dir_optional: bool = True) -> None:
 
 
 def load_gait(args, allow_default: bool = True):
-    """(x deg, foot, SimSettings, source) of the gait that RUN_DIR, --params or neither names."""
+    """(x, foot, SimSettings, source) of the gait that RUN_DIR, --params or neither names.
+
+    The settings' gait space (`settings.gait`) is the design's own (params key `space`).
+    """
+    from dataclasses import replace
+
     from ..config import load_config, stored_settings
-    from ..gait.params_io import load_params
+    from ..gait.params_io import gait_space_of, load_params
     from ..problem.defaults import DEFAULT_GAIT
     from ..storage.rundb import RunDatabase
 
@@ -91,6 +96,8 @@ def load_gait(args, allow_default: bool = True):
         from ..simulation.settings import SimSettings
 
         settings = SimSettings()
+    # The design's own space decides how its numbers are read, whatever --config says.
+    settings = replace(settings, gait=gait_space_of(data))
     return x, foot, settings, f"{source}, {foot} foot"
 
 

@@ -86,6 +86,7 @@ def _design(args):
 
 
 def cmd_export(args) -> int:
+    from ..gait.params_io import gait_space_of
     from ..hardware import krs
 
     x, data = _design(args)
@@ -94,8 +95,15 @@ def cmd_export(args) -> int:
         raise InputError(f"foot: '{foot}' is not one of {', '.join(FEET)}")
     period_s = parse_number("period-ms", args.period_ms, float, 2, 100, " ms") / 1e3
     robot = krs.load_robot(args.robot)
-    frames = krs.walk_frames(x, robot, period_s=period_s, foot=foot, sample=args.sample)
+    space = gait_space_of(data)
+    frames = krs.walk_frames(x, robot, period_s=period_s, foot=foot, sample=args.sample, space=space)
     out = krs.write_frames(args.output, frames, args.format)
+    gains = space.gyro_gains_s(x)
+    if gains is not None:
+        names = space.names[-len(gains):]
+        print("gaitopt: warning: the frames are the gait's feed-forward commands; its gyro feedback ("
+              + ", ".join(f"{n} = {g:.4f}" for n, g in zip(names, gains))
+              + ") must be set in the robot's own gyro mixing", file=sys.stderr)
     for line in krs.speed_warnings(frames):
         print(f"gaitopt: warning: {line}", file=sys.stderr)
     print(f"wrote {out}: {frames.n_frames} frames every {period_s * 1e3:g} ms (0..{frames.time_s[-1]:.2f} s), "

@@ -49,12 +49,17 @@ LEG_COMMAND_NAMES = tuple(
 )
 
 
-def trig(coeffs: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Eq. 1: a + b cos(wt) + c sin(wt) + d cos(2wt), deg; coeffs (..., 4) broadcast against t."""
+def trig(coeffs: np.ndarray, t: np.ndarray, omega_rad_s: float = OMEGA_RAD_S) -> np.ndarray:
+    """Eq. 1: a + b cos(wt) + c sin(wt) + d cos(2wt), deg; coeffs (..., 4) broadcast against t.
+
+    coeffs (..., 5) add e sin(2wt), the second harmonic's other phase (gait.space's clearance terms).
+    """
     coeffs = np.asarray(coeffs, dtype=float)
-    wt = OMEGA_RAD_S * np.asarray(t, dtype=float)
-    a, b, c, d = (coeffs[..., k, None] if coeffs.ndim > 1 else coeffs[k] for k in range(4))
-    return a + b * np.cos(wt) + c * np.sin(wt) + d * np.cos(2.0 * wt)
+    wt = omega_rad_s * np.asarray(t, dtype=float)
+    n = coeffs.shape[-1]
+    a, b, c, d, *e = (coeffs[..., k, None] if coeffs.ndim > 1 else coeffs[k] for k in range(n))
+    out = a + b * np.cos(wt) + c * np.sin(wt) + d * np.cos(2.0 * wt)
+    return out + e[0] * np.sin(2.0 * wt) if e else out
 
 
 def smooth_step(u: np.ndarray) -> np.ndarray:
@@ -84,28 +89,40 @@ def scheduled(periodic: np.ndarray, t: np.ndarray, start_value: float, stop_valu
 
 
 def as_design_matrix(x: np.ndarray) -> np.ndarray:
-    """Design vector (16,) of Eq. 10 -> coefficient rows (4, 4): functions 1-4 by a, b, c, d."""
+    """Design vector (16,) of Eq. 10 -> coefficient rows (4, 4): functions 1-4 by a, b, c, d.
+
+    A (4, 4) or (4, 5) matrix (a b c d [e] per function) passes through unchanged.
+    """
     x = np.asarray(x, dtype=float)
+    if x.shape in ((4, 4), (4, 5)):
+        return x
     if x.shape != (16,):
         raise ValueError(f"x: expected 16 numbers (a1 b1 c1 d1 ... a4 b4 c4 d4), got shape {x.shape}")
     return x.reshape(4, 4)
 
 
-def gait_functions(x: np.ndarray, t: np.ndarray, join_s: float = JOIN_S) -> dict[str, np.ndarray]:
-    """Eq. 3-9: the seven commanded angles phi1..phi7 (deg) at times t (s)."""
+def gait_functions(x: np.ndarray, t: np.ndarray, join_s: float = JOIN_S,
+                   cycle_s: float = CYCLE_S) -> dict[str, np.ndarray]:
+    """Eq. 3-9: the seven commanded angles phi1..phi7 (deg) at times t (s).
+
+    x: the 16 numbers of Eq. 10 or a coefficient matrix (see `as_design_matrix`). cycle_s: the gait
+    cycle, s (the paper's 1.2 s; gait.space can make it a design variable): omega = 2 pi / cycle_s,
+    and leg A runs half a cycle ahead. The schedule's times (0.3, 3.3, 3.6 s) do not change.
+    """
     coeffs = as_design_matrix(x)
     t = np.asarray(t, dtype=float)
-    phi = {"phi1": scheduled(trig(coeffs[0], t), t, CROUCH_DEG[0], CROUCH_DEG[0], join_s)}
+    omega, shift = 2.0 * np.pi / cycle_s, cycle_s / 2.0
+    phi = {"phi1": scheduled(trig(coeffs[0], t, omega), t, CROUCH_DEG[0], CROUCH_DEG[0], join_s)}
     for k in (1, 2, 3):
-        shifted = trig(coeffs[k], t + SHIFT_S)
+        shifted = trig(coeffs[k], t + shift, omega)
         phi[f"phi{k + 1}"] = scheduled(shifted, t, 0.0, CROUCH_DEG[k], join_s)
-        phi[f"phi{k + 4}"] = scheduled(trig(coeffs[k], t), t, CROUCH_DEG[k], 0.0, join_s)
+        phi[f"phi{k + 4}"] = scheduled(trig(coeffs[k], t, omega), t, CROUCH_DEG[k], 0.0, join_s)
     return phi
 
 
-def leg_commands(x: np.ndarray, t: np.ndarray, join_s: float = JOIN_S) -> np.ndarray:
+def leg_commands(x: np.ndarray, t: np.ndarray, join_s: float = JOIN_S, cycle_s: float = CYCLE_S) -> np.ndarray:
     """The 10 leg joint commands (len(t), 10), deg, in LEG_COMMAND_NAMES order."""
-    phi = gait_functions(x, t, join_s)
+    phi = gait_functions(x, t, join_s, cycle_s)
     shifted = [phi["phi2"], phi["phi3"], phi["phi4"]]
     direct = [phi["phi5"], phi["phi6"], phi["phi7"]]
     roll = phi["phi1"]

@@ -2,7 +2,8 @@
 
 Format: an object with key `x` holding the 16 numbers a1 b1 c1 d1 ... a4 b4 c4 d4 in degrees;
 optional keys `foot` ('toed' or 'flat') and `metrics` (ignored on reading), as written by
-`gaitopt optimize` into DIR/best.json.
+`gaitopt optimize` into DIR/best.json. A gait of a widened space (gait.space) also has key
+`space` (clearance, free_cycle, stabilizer) and its extra numbers after the 16, in `names` order.
 """
 
 from __future__ import annotations
@@ -15,8 +16,9 @@ import numpy as np
 
 from ..errors import InputError, parse_user_toml, read_user_file
 from .functions import PARAMETER_NAMES
+from .space import PAPER, GaitSpace
 
-ALLOWED_KEYS = {"x", "foot", "metrics", "objective", "method", "seed", "verify", "names", "feasible"}
+ALLOWED_KEYS = {"x", "foot", "metrics", "objective", "method", "seed", "verify", "names", "feasible", "space"}
 
 
 def _read_mapping(path: Path) -> dict:
@@ -32,24 +34,39 @@ def _read_mapping(path: Path) -> dict:
     return data
 
 
+def gait_space_of(data: dict, source: str = "params") -> GaitSpace:
+    """The gait space a params mapping names (key `space`), the paper's by default."""
+    value = data.get("space")
+    if value is None:
+        return PAPER
+    allowed = ("clearance", "free_cycle", "stabilizer")
+    if not isinstance(value, dict) or set(value) - set(allowed):
+        raise InputError(f"{source}.space: expected a table with keys {', '.join(allowed)}")
+    try:
+        return GaitSpace(**value)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{source}.space: {exc}") from None
+
+
 def design_from_mapping(data: dict, source: str = "params") -> np.ndarray:
-    """Validate a mapping's `x` into a finite (16,) float array, deg."""
+    """Validate a mapping's `x` into a finite float array (16 numbers, deg, plus its space's extras)."""
     unknown = set(data) - ALLOWED_KEYS
     if unknown:
-        raise InputError(f"{source}: unknown key '{sorted(unknown)[0]}' (allowed: x, foot, metrics)")
+        raise InputError(f"{source}: unknown key '{sorted(unknown)[0]}' (allowed: x, foot, space, metrics)")
     if "x" not in data:
         raise InputError(f"{source}: missing key 'x' (the 16 numbers a1 b1 c1 d1 ... a4 b4 c4 d4, deg)")
-    return design_vector(data["x"], f"{source}.x")
+    return design_vector(data["x"], f"{source}.x", gait_space_of(data, source).names)
 
 
-def design_vector(values, field: str = "x") -> np.ndarray:
-    """Validate a sequence of 16 finite numbers (deg) into an array."""
+def design_vector(values, field: str = "x", names: tuple = PARAMETER_NAMES) -> np.ndarray:
+    """Validate a sequence of finite numbers, one per design variable in `names`, into an array."""
     if not isinstance(values, (list, tuple, np.ndarray)):
-        raise InputError(f"{field}: expected a list of 16 numbers, got {type(values).__name__}")
-    if len(values) != len(PARAMETER_NAMES):
-        raise InputError(f"{field}: expected 16 numbers (a1 b1 c1 d1 ... a4 b4 c4 d4), got {len(values)}")
+        raise InputError(f"{field}: expected a list of {len(names)} numbers, got {type(values).__name__}")
+    if len(values) != len(names):
+        raise InputError(f"{field}: expected {len(names)} numbers ({' '.join(names[:4])} ... {names[-1]}), "
+                         f"got {len(values)}")
     out = []
-    for name, v in zip(PARAMETER_NAMES, values):
+    for name, v in zip(names, values):
         if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
             raise InputError(f"{field}: {name} = {v!r} is not a number")
         if not math.isfinite(float(v)):
@@ -59,15 +76,18 @@ def design_vector(values, field: str = "x") -> np.ndarray:
 
 
 def load_params(path: str | Path) -> tuple[np.ndarray, dict]:
-    """Read a params file: (design vector (16,) deg, the whole mapping)."""
+    """Read a params file: (design vector, the whole mapping); `gait_space_of(mapping)` names its space."""
     data = _read_mapping(Path(path))
     return design_from_mapping(data), data
 
 
-def save_params(path: str | Path, x: np.ndarray, **extra) -> Path:
+def save_params(path: str | Path, x: np.ndarray, space: GaitSpace = PAPER, **extra) -> Path:
     """Write a params file (JSON) atomically: temp file, then rename."""
     path = Path(path)
-    payload = {"x": [float(v) for v in x], "names": list(PARAMETER_NAMES), **extra}
+    payload = {"x": [float(v) for v in x], "names": list(space.names), **extra}
+    if not space.is_paper:
+        payload["space"] = {"clearance": space.clearance, "free_cycle": space.free_cycle,
+                            "stabilizer": space.stabilizer}
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(json.dumps(payload, indent=2, default=float) + "\n")
     tmp.replace(path)

@@ -62,7 +62,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, read_user_file, read_user_toml
-from ..gait.functions import JOIN_S, LEG_COMMAND_NAMES, WALK_S, leg_commands
+from ..gait.functions import JOIN_S, LEG_COMMAND_NAMES, WALK_S
+from ..gait.space import PAPER, GaitSpace
 from ..robot.mjcf import fixed_pose_deg
 from ..robot.model import robot_params
 from ..robot.parameters import SERVO_SPEED_LIMIT_RAD_S, servo_joint_names
@@ -300,11 +301,15 @@ def check_period(period_s: float) -> float:
     return float(period_s)
 
 
-def walk_joint_deg(x, t_s, foot: str = "toed", join_s: float = JOIN_S) -> np.ndarray:
+def walk_joint_deg(x, t_s, foot: str = "toed", join_s: float = JOIN_S, space: GaitSpace = PAPER) -> np.ndarray:
     """All 17 joint commands of a walk at times `t_s` (s), deg, in `servo_joint_names()` order:
-    the 10 leg commands of the gait functions, arms and head at the model's fixed pose."""
+    the 10 leg commands of the gait functions, arms and head at the model's fixed pose.
+
+    A stabilized gait's (gait.space) feedback is not in these feed-forward commands: the robot's
+    own controller adds it from its gyro, with the design's gains.
+    """
     names = servo_joint_names()
-    legs = leg_commands(np.asarray(x, dtype=float), np.asarray(t_s, dtype=float), join_s)
+    legs = space.leg_commands_deg(space.check(x), np.asarray(t_s, dtype=float), join_s)
     out = np.zeros((len(t_s), len(names)))
     fixed = fixed_pose_deg(robot_params(foot))
     for j, name in enumerate(names):
@@ -329,15 +334,15 @@ def frames_from_deg(deg: np.ndarray, time_s: np.ndarray, robot_file: RobotFile, 
 
 
 def walk_frames(x, robot: RobotFile | None = None, period_s: float = DEFAULT_PERIOD_S, foot: str = "toed",
-                sample: str = "middle", join_s: float = JOIN_S) -> Frames:
-    """The whole walk of design x (16 numbers, deg) as frames for every servo of the robot file."""
+                sample: str = "middle", join_s: float = JOIN_S, space: GaitSpace = PAPER) -> Frames:
+    """The whole walk of design x (in `space`; the paper's 16 numbers, deg) as frames for every servo."""
     robot = robot or load_robot()
     period_s = check_period(period_s)
     if sample not in SAMPLE_MODES:
         raise InputError(f"sample: '{sample}' is not one of {', '.join(SAMPLE_MODES)}")
     t = frame_times(period_s)
     t_sample = t + (period_s / 2 if sample == "middle" else 0.0)
-    deg = walk_joint_deg(x, t_sample, foot, join_s)
+    deg = walk_joint_deg(x, t_sample, foot, join_s, space)
     return frames_from_deg(deg, t, robot, servo_joint_names(), period_s, sample=sample, robot=robot.name, foot=foot)
 
 

@@ -151,7 +151,10 @@ def simulator_for(foot: str, settings: SimSettings, servo: ServoParams | None = 
 
 @dataclass(frozen=True)
 class GaitProblem(Problem):
-    """Eq. 10-16 on the KHR-3HV: 16 gait coefficients (deg), F = -Z_f + gamma * P."""
+    """Eq. 10-16 on the KHR-3HV: 16 gait coefficients (deg), F = -Z_f + gamma * P.
+
+    `settings.gait` may widen the design vector (gait.space: clearance terms, the cycle, gyro gains).
+    """
 
     foot: str = "toed"
     settings: SimSettings = field(default_factory=SimSettings)
@@ -164,19 +167,32 @@ class GaitProblem(Problem):
     servo: ServoParams = field(default_factory=ServoParams)
     responses: tuple = GAIT_RESPONSES
 
+    def __post_init__(self):
+        # A widened gait space (settings.gait) with the paper's 16 bounds: its extras take their defaults.
+        space = self.settings.gait
+        if len(self.lower) == len(DEFAULT_BOUNDS) < space.dim:
+            extra = space.extra_bounds()
+            object.__setattr__(self, "lower", tuple(self.lower) + tuple(float(v) for v in extra[:, 0]))
+            object.__setattr__(self, "upper", tuple(self.upper) + tuple(float(v) for v in extra[:, 1]))
+        if len(self.lower) != space.dim or len(self.upper) != space.dim:
+            raise ValueError(f"bounds: {len(self.lower)} pairs for the {space.dim} variables of {space.describe()}")
+
     @property
     def bounds(self) -> np.ndarray:
         return np.column_stack([self.lower, self.upper])
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The design variables (settings.gait.names)."""
+        return self.settings.gait.names
 
     def prior_designs(self, X: np.ndarray) -> np.ndarray:
         """Sole-flat versions of designs X: ankle pitch coefficients = knee - hip (clipped to the bounds).
 
         With the sole parallel to the pelvis far more gaits stay upright (DESIGN.md section 7),
-        while the search itself keeps all 16 variables of Eq. 10 free.
+        while the search itself keeps every design variable free.
         """
-        X = np.array(X, dtype=float, copy=True)
-        X[:, 12:16] = X[:, 8:12] - X[:, 4:8]
-        return np.clip(X, self.lower, self.upper)
+        return np.clip(self.settings.gait.sole_flat(X), self.lower, self.upper)
 
     def simulator(self) -> WalkSimulator:
         """This process's simulator for the problem's foot and settings."""

@@ -23,9 +23,7 @@ import numpy as np
 from ..version import __version__
 from ..errors import InputError
 from ..jsonable import dumps
-from ..gait import PARAMETER_NAMES
-from ..config import stored_settings
-from ..problem.defaults import DEFAULT_BOUNDS
+from ..config import design_bounds, stored_settings
 from ..simulation import WalkSimulator, walk_metrics
 from . import figures as figs
 from .replay import REPLAY_HTML, REPLAY_JS, replay_data, replay_json
@@ -79,11 +77,9 @@ def _data_uri(path: Path, mime: str) -> str:
 
 
 def _bounds(config: dict) -> np.ndarray:
-    b = DEFAULT_BOUNDS.copy()
-    for name, pair in (config.get("bounds") or {}).items():
-        if name in PARAMETER_NAMES:
-            b[PARAMETER_NAMES.index(name)] = pair
-    return b
+    space = stored_settings(config).gait
+    overrides = {k: v for k, v in (config.get("bounds") or {}).items() if k in space.names}
+    return design_bounds(space, overrides)
 
 
 def _utc(timestamp) -> str:
@@ -133,7 +129,7 @@ def _runs_table(runset, root: Path) -> str:
     return "".join(out)
 
 
-def _design_table(x: np.ndarray, bounds: np.ndarray) -> str:
+def _design_table(x: np.ndarray, bounds: np.ndarray, space) -> str:
     out = ["<table id=\"design\"><tr><th class=l>gait function (Eq. 1)</th>"
            + "".join(f"<th>{c}</th>" for c in "abcd") + "</tr>"]
     for i, name in enumerate(_FUNCTIONS):
@@ -143,6 +139,13 @@ def _design_table(x: np.ndarray, bounds: np.ndarray) -> str:
             cells.append(f"<td>{x[k]:.3f}<br><small>[{bounds[k, 0]:g}, {bounds[k, 1]:g}]</small></td>")
         out.append(f"<tr><td class=l>{i + 1}: {_e(name)}</td>{''.join(cells)}</tr>")
     out.append("</table>")
+    if not space.is_paper:  # the widened space's extras (gait.space), each in its unit
+        out.append("<table id=\"design-extra\"><tr><th class=l>variable</th><th>value</th><th>bounds</th>"
+                   "<th class=l>unit</th></tr>")
+        for k in range(16, space.dim):
+            out.append(f"<tr><td class=l>{_e(space.names[k])}</td><td>{x[k]:.4f}</td>"
+                       f"<td>[{bounds[k, 0]:g}, {bounds[k, 1]:g}]</td><td class=l>{space.units[k]}</td></tr>")
+        out.append("</table>")
     return "".join(out)
 
 
@@ -214,7 +217,7 @@ def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_W
     timings["whole report, s"] = time.perf_counter() - started
     facts = {
         "run_dir": str(root), "best_run": str(run.directory), "method": run.method, "foot": run.foot,
-        "x_deg": [float(v) for v in row.x], "names": list(PARAMETER_NAMES), "objective": row.objective,
+        "x_deg": [float(v) for v in row.x], "names": list(settings.gait.names), "objective": row.objective,
         "feasible": row.feasible, "metrics": {k: v for k, v in metrics.items() if isinstance(v, (int, float, str, bool))},
         "paper": {k: p for k, _, _, p, _, _ in TABLE}, "figures": {k: {f: p.name for f, p in v.items()}
                                                                   for k, v in figure_paths.items()},
@@ -300,7 +303,7 @@ def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay
                      f"Files: {_e(paths['png'].name)}, {_e(paths['svg'].name)}.</figcaption></figure>")
 
     parts.append("<h2>Design vector (Eq. 10), deg</h2>")
-    parts.append(_design_table(np.asarray(row.x, dtype=float), _bounds(cfg)))
+    parts.append(_design_table(np.asarray(row.x, dtype=float), _bounds(cfg), stored_settings(cfg).gait))
     parts.append("<p class=sub>Each gait function is a + b cos(wt) + c sin(wt) + d cos(2wt), w = 2 pi / 1.2 s; "
                  "bounds of the search in brackets. x = " + _e(" ".join(f"{v:.4f}" for v in row.x)) + "</p>")
 

@@ -220,6 +220,7 @@ def robot_element(p: RobotParams, model_name: str = "khr3hv") -> ET.Element:
     ET.SubElement(sensor, "subtreecom", name="com", body="torso")
     ET.SubElement(sensor, "framepos", name="torso_pos", objtype="site", objname="imu")
     ET.SubElement(sensor, "framequat", name="torso_quat", objtype="site", objname="imu")
+    ET.SubElement(sensor, "gyro", name="torso_gyro", site="imu")  # what a stabilizer reads, rad/s
     for side in SIDES:
         ET.SubElement(sensor, "framelinvel", name=f"{side}_foot_vel", objtype="site", objname=f"{side}_sole")
         ET.SubElement(sensor, "framepos", name=f"{side}_foot_pos", objtype="site", objname=f"{side}_sole")

@@ -17,6 +17,11 @@ step; between chunks, walks that have ended leave the batch:
 - diverged: MuJoCo raised a warning (the batch stops that simulation) or the state is not
   finite. N is the samples completed before it.
 
+With a gyro stabilizer (gait.space, `stabilizer = "gyro"`) the batch steps one controller period
+(gait.space.STABILIZER_PERIOD_S) at a time: before each period, the torso gyro reading at the end
+of the period before, times each walk's gains, is added to its hip and ankle commands (clipped to
+the joint ranges). The trajectory records the commands applied.
+
 The batch's state rows carry the solver's warm start, so a chunked walk is bit-identical to an
 unchunked one, and a walk gives the same numbers alone or in a batch, on any thread count.
 Nothing raises for a bad walk: a non-finite design is a walk of 0 samples.
@@ -31,7 +36,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
-from ..gait.functions import leg_commands
+from ..gait.space import STABILIZER_PERIOD_S
 from ..robot import load_model, robot_params
 from ..robot.mjcf import fixed_pose_deg
 from ..robot.parameters import RobotParams
@@ -118,14 +123,14 @@ class WalkSimulator:
         period = self.settings.command_period_s
         if period > 0.0:
             t = (np.floor(t / period + 1e-9) + 0.5) * period
-        ctrl = self.hold_controls(leg_commands(np.asarray(x, dtype=float), t, self.settings.join_s))
+        ctrl = self.hold_controls(self.settings.gait.leg_commands_deg(np.asarray(x, dtype=float), t, self.settings.join_s))
         return self._clip(ctrl)
 
     def _clip(self, ctrl: np.ndarray) -> np.ndarray:
         return np.clip(ctrl, self.model.actuator_ctrlrange[:, 0], self.model.actuator_ctrlrange[:, 1])
 
     def walk(self, x: np.ndarray, perturbation: Perturbation | None = None) -> Trajectory:
-        """Simulate one walk of design vector x (16 numbers, deg)."""
+        """Simulate one walk of design vector x (Eq. 10's 16 numbers, deg, widened by `settings.gait`)."""
         return self.walk_batch([x], perturbations=[perturbation])[0]
 
     def walk_batch(self, xs, nthread: int = 0, perturbations=None) -> list[Trajectory]:
@@ -133,11 +138,12 @@ class WalkSimulator:
         xs = [np.asarray(x, dtype=float) for x in xs]
         perturbations = [p or NOMINAL for p in (perturbations or [None] * len(xs))]
         ctrls = []
+        space = self.settings.gait
         for x, p in zip(xs, perturbations):
-            if p.design_noise_deg:
-                x = x + np.asarray(p.design_noise_deg)
-            if x.shape != (16,):
-                raise ValueError(f"x: a gait design has 16 coefficients (Eq. 10), not {x.size}")
+            x = space.check(x)
+            if p.design_noise_deg:  # the servo-angle error of the 16 coefficients of Eq. 10
+                x = x.copy()
+                x[: len(p.design_noise_deg)] += np.asarray(p.design_noise_deg)
             if not np.isfinite(x).all():
                 ctrls.append(None)
                 continue
@@ -174,7 +180,10 @@ class WalkSimulator:
         if controls.shape[2] > self.model.nu:
             spec = spec | mujoco.mjtState.mjSTATE_XFRC_APPLIED
         s = self.settings
+        gains = self._gyro_gains(xs, ok)
         chunk_steps = CHUNK_SAMPLES * s.steps_per_sample
+        if gains is not None:
+            chunk_steps = max(1, round(STABILIZER_PERIOD_S / s.timestep_s))
         end_row = np.zeros(n, dtype=int)
         samples = np.zeros(n, dtype=int)
         failure = ["non-finite design vector" if not good else "" for good in ok]
@@ -182,6 +191,8 @@ class WalkSimulator:
         step = 0
         while len(alive) and step < self.n_steps:
             k = min(chunk_steps, self.n_steps - step)
+            if gains is not None:
+                self._stabilize(controls, alive, step, k, gains, records["sensordata"][-1][alive, -1])
             out = b.rollout(k, controls[alive, step : step + k], control_spec=int(spec), record=_RECORD, ids=alive)
             for name in _RECORD:
                 full = np.zeros((n, k) + out[name].shape[2:])
@@ -204,13 +215,39 @@ class WalkSimulator:
         out = []
         for i in range(n):
             rows = int(end_row[i]) + 1
-            ctrl = np.vstack([ctrls[i], ctrls[i][-1:]])[:rows] if ok[i] else np.tile(self._fixed_ctrl, (rows, 1))
+            applied = controls[i, :, : self.model.nu]
+            ctrl = np.vstack([applied, applied[-1:]])[:rows] if ok[i] else np.tile(self._fixed_ctrl, (rows, 1))
             out.append(Trajectory(
                 foot=self.foot, settings=s, index=self.index, foot_params=self.params.foot,
                 time_s=arrays[_TIME][i, :rows, 0], qpos=arrays["qpos"][i, :rows], ctrl=ctrl,
                 sensordata=arrays["sensordata"][i, :rows], samples=int(samples[i]), failure=failure[i],
                 total_mass_kg=self.total_mass_kg, x=xs[i], wall_s=elapsed))
         return out
+
+    def _gyro_gains(self, xs, ok) -> np.ndarray | None:
+        """(n, 4) stabilizer gains of the walks, s (zeros for a walk without a design); None: open loop."""
+        space = self.settings.gait
+        if space.stabilizer != "gyro" or xs is None or not any(len(x) == space.dim for x in xs):
+            return None
+        return np.array([space.gyro_gains_s(x) if good and len(x) == space.dim else np.zeros(4)
+                         for x, good in zip(xs, ok)])
+
+    def _stabilize(self, controls, alive, step: int, k: int, gains, sensordata_now) -> None:
+        """Add the gyro feedback to the next k command rows of the alive walks (in place), clipped.
+
+        Rates in the torso (IMU site) frame, deg/s: roll about x (forward), pitch about y (left).
+        Each gain moves both legs' joints of its group by the same angle: the legs share the
+        direction of a hip or ankle joint (gait.functions' convention).
+        """
+        rate_deg_s = np.degrees(self.index.columns(sensordata_now, "torso_gyro"))
+        roll, pitch = rate_deg_s[:, 0], rate_deg_s[:, 1]
+        g = gains[alive]
+        delta_deg = np.zeros((len(alive), self.model.nu))
+        legs = self.index.leg_actuators.reshape(2, 5)  # per leg: hip roll, hip pitch, knee, ankle pitch, ankle roll
+        for column, value in ((1, g[:, 0] * pitch), (3, g[:, 1] * pitch), (0, g[:, 2] * roll), (4, g[:, 3] * roll)):
+            delta_deg[:, legs[:, column]] = value[:, None]
+        rows = controls[alive, step : step + k, : self.model.nu] + np.radians(delta_deg)[:, None, :]
+        controls[alive, step : step + k, : self.model.nu] = self._clip(rows)
 
     def _control_rows(self, ctrls, ok, perturbations) -> np.ndarray:
         """(n, n_steps, ncontrol) rows for the batch: commands, and pushes when any walk has one."""

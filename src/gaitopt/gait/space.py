@@ -1,0 +1,147 @@
+"""What a design vector can express: the paper's 16 coefficients, optionally widened (issue 11, item 4).
+
+`GaitSpace` names the design variables a gait has and turns a design vector into leg commands.
+The default, `PAPER`, is Eq. 10 exactly: 16 numbers, the cycle fixed at 1.2 s, open loop. Three
+optional extensions add variables after the 16, in this order:
+
+- clearance (`clearance=True`): e3, e4, deg, the sin(2wt) terms of knee pitch and ankle pitch.
+  Eq. 1 has only d cos(2wt), so the paper's lift of the foot, once per step, is tied to one
+  phase of the swing; e frees that phase (foot clearance where the swing needs it).
+- cycle (`free_cycle=True`): cycle_s, s, the gait cycle (the paper fixes omega = 2 pi / 1.2 s).
+  The schedule's times stay (0.3, 3.3, 3.6 s), so a shorter cycle takes more steps.
+- gyro stabilizer (`stabilizer="gyro"`): four gains, s (deg of command per deg/s of torso rate),
+  as on a KHR-3HV with the gyro its owners add: the torso's pitch rate fed to both hip pitches
+  and both ankle pitches, its roll rate to both hip rolls and both ankle rolls. The walk's
+  controller applies them (simulation.rollout) every `STABILIZER_PERIOD_S` from the gyro reading
+  of the period before: a digital loop with one period of latency.
+
+With every extension off and the extras at their neutral values (e = 0, cycle 1.2 s, gains 0) a
+widened design walks exactly as its first 16 numbers do in the paper's space.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .functions import CYCLE_S, PARAMETER_NAMES, leg_commands
+
+STABILIZERS = ("none", "gyro")
+#: Controller period of the gyro stabilizer, s (the rate at which a servo controller mixes the gyro in).
+STABILIZER_PERIOD_S = 0.01
+
+#: The extra variables of each extension: name, unit, default bounds (low, high), neutral value.
+CLEARANCE_VARIABLES = (("e3", "deg", (-8.0, 8.0), 0.0), ("e4", "deg", (-5.0, 5.0), 0.0))
+CYCLE_VARIABLES = (("cycle_s", "s", (0.8, 1.6), CYCLE_S),)
+#: Gyro gains: command change (deg) per torso rate (deg/s) of each joint group, s.
+GYRO_VARIABLES = (
+    ("gyro_pitch_hip_s", "s", (-0.05, 0.05), 0.0),
+    ("gyro_pitch_ankle_s", "s", (-0.05, 0.05), 0.0),
+    ("gyro_roll_hip_s", "s", (-0.05, 0.05), 0.0),
+    ("gyro_roll_ankle_s", "s", (-0.05, 0.05), 0.0),
+)
+
+
+@dataclass(frozen=True)
+class GaitSpace:
+    """The design variables of a gait and how they become leg commands (see the module docstring)."""
+
+    #: Add e3, e4 (sin 2wt of knee and ankle pitch), deg.
+    clearance: bool = False
+    #: Make the gait cycle a design variable, s.
+    free_cycle: bool = False
+    #: "none" (open loop, the paper) or "gyro" (torso-rate feedback with four gains as design variables).
+    stabilizer: str = "none"
+
+    def __post_init__(self):
+        if self.stabilizer not in STABILIZERS:
+            raise ValueError(f"stabilizer: '{self.stabilizer}' is not one of {', '.join(STABILIZERS)}")
+
+    def _extras(self) -> tuple:
+        return ((CLEARANCE_VARIABLES if self.clearance else ()) + (CYCLE_VARIABLES if self.free_cycle else ())
+                + (GYRO_VARIABLES if self.stabilizer == "gyro" else ()))
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Every design variable, the paper's 16 first."""
+        return PARAMETER_NAMES + tuple(v[0] for v in self._extras())
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        """The unit of each design variable."""
+        return ("deg",) * len(PARAMETER_NAMES) + tuple(v[1] for v in self._extras())
+
+    @property
+    def dim(self) -> int:
+        """Number of design variables."""
+        return len(self.names)
+
+    @property
+    def is_paper(self) -> bool:
+        """Whether this is Eq. 10 unchanged."""
+        return self.dim == len(PARAMETER_NAMES)
+
+    def extra_bounds(self) -> np.ndarray:
+        """(dim - 16, 2) default bounds of the extra variables, in their units."""
+        return np.array([v[2] for v in self._extras()], dtype=float).reshape(-1, 2)
+
+    def widen(self, x16: np.ndarray) -> np.ndarray:
+        """A paper design (16,) in this space: the extras at their neutral values (it walks the same)."""
+        x16 = np.asarray(x16, dtype=float)
+        return np.concatenate([x16[: len(PARAMETER_NAMES)], [v[3] for v in self._extras()]])
+
+    def value(self, x: np.ndarray, name: str, default: float) -> float:
+        """The design variable `name` of x, or `default` when this space has none."""
+        return float(x[self.names.index(name)]) if name in self.names else default
+
+    def coefficients(self, x: np.ndarray) -> np.ndarray:
+        """The gait functions' coefficient matrix (4, 5): a b c d e of roll, hip, knee, ankle, deg."""
+        x = np.asarray(x, dtype=float)
+        m = np.zeros((4, 5))
+        m[:, :4] = x[: len(PARAMETER_NAMES)].reshape(4, 4)
+        m[2, 4] = self.value(x, "e3", 0.0)
+        m[3, 4] = self.value(x, "e4", 0.0)
+        return m
+
+    def cycle_s(self, x: np.ndarray) -> float:
+        """The gait cycle of x, s."""
+        return self.value(x, "cycle_s", CYCLE_S)
+
+    def gyro_gains_s(self, x: np.ndarray) -> np.ndarray | None:
+        """(pitch->hip, pitch->ankle, roll->hip, roll->ankle) gains of x, s; None when open loop."""
+        if self.stabilizer != "gyro":
+            return None
+        return np.array([self.value(x, v[0], 0.0) for v in GYRO_VARIABLES])
+
+    def leg_commands_deg(self, x: np.ndarray, t: np.ndarray, join_s: float) -> np.ndarray:
+        """The feed-forward leg commands of x at times t (len(t), 10), deg (gait.LEG_COMMAND_NAMES order)."""
+        return leg_commands(self.coefficients(x), t, join_s, self.cycle_s(x))
+
+    def sole_flat(self, X: np.ndarray) -> np.ndarray:
+        """Designs X (n, dim) with the ankle pitch terms set to knee - hip (the sole parallel to the pelvis)."""
+        X = np.array(X, dtype=float, copy=True)
+        X[:, 12:16] = X[:, 8:12] - X[:, 4:8]
+        if self.clearance:
+            X[:, self.names.index("e4")] = X[:, self.names.index("e3")]  # hip pitch has no e term
+        return X
+
+    def check(self, x: np.ndarray, field: str = "x") -> np.ndarray:
+        """x as a float array of this space's length; ValueError naming the field otherwise."""
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.dim,):
+            raise ValueError(f"{field}: this gait space ({self.describe()}) has {self.dim} design variables "
+                             f"({' '.join(self.names[16:]) or 'a1 ... d4'}), not {x.size}")
+        if self.free_cycle and np.isfinite(self.cycle_s(x)) and not 0.1 <= self.cycle_s(x) <= 10.0:
+            raise ValueError(f"{field}: cycle_s = {self.cycle_s(x)} is outside [0.1, 10] s")
+        return x
+
+    def describe(self) -> str:
+        """One line naming the space, e.g. 'paper (16)' or 'paper + clearance + gyro (22)'."""
+        parts = ["paper"] + [name for name, on in (("clearance", self.clearance), ("cycle", self.free_cycle),
+                                                   ("gyro", self.stabilizer == "gyro")) if on]
+        return f"{' + '.join(parts)} ({self.dim})"
+
+
+#: Eq. 10 unchanged: the default.
+PAPER = GaitSpace()
