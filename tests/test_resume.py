@@ -141,6 +141,9 @@ def test_resume_refuses_a_different_config_unless_forced(tmp_path, uninterrupted
     assert len(rows(out)) == 4  # nothing lost, nothing added
     forced = optimize(out, cfg, "--budget", "4", "--foot", "flat", "--force")
     assert forced.wait(timeout=300) == 0
+    # The run now goes on under the forced config: resuming it again needs no --force.
+    again = optimize(out, cfg, "--budget", "6", "--foot", "flat")
+    assert again.wait(timeout=300) == 0
 
 
 def test_corrupted_database_is_detected_not_restarted(tmp_path, uninterrupted):

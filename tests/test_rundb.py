@@ -37,6 +37,7 @@ def test_design_hash_is_the_designs_identity():
     assert design_hash(X[1]) != design_hash(X[2])
     assert design_hash(X[1]) != design_hash(np.nextafter(X[1], 2.0))  # any change of a bit is another design
     assert len(design_hash(X[0])) == 64  # SHA-256, hex
+    assert design_hash([0.0] * 16) == design_hash([-0.0] * 16)  # the same design, whatever the sign of zero
 
 
 def test_the_same_design_is_stored_once(tmp_path):

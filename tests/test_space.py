@@ -74,30 +74,37 @@ def test_neutral_extras_walk_exactly_as_the_paper_design():
         assert widened[key] == paper[key], key
 
 
-def test_gyro_commands_follow_the_control_law():
-    """Applied command = feed-forward + gain * torso rate of the period before, every period."""
+@pytest.mark.parametrize("delay_s, bias", [(0.0, ()), (0.023, (1.5, -2.0, 0.5))])
+def test_gyro_commands_follow_the_control_law(delay_s, bias):
+    """Applied command = feed-forward + gain * (torso rate + gyro offset) of the reading one servo
+    delay earlier, in steps of one controller period; the knees get no feedback."""
+    from gaitopt.simulation.perturbations import Perturbation
+
     space = GaitSpace(stabilizer="gyro")
     sim = WalkSimulator("toed", SimSettings(gait=space))
     x = space.widen(DEFAULT_GAIT)
     gains = np.array([-0.01, -0.008, 0.006, -0.004])
     x[16:] = gains
-    traj = sim.walk(x)
+    p = Perturbation(servo_delay_s=delay_s, gyro_bias_deg_s=bias)
+    traj = sim.walk(x, p)
     assert traj.samples == 240
-    feed_forward = sim.controls(x)
+    feed_forward = sim.controls(x, delay_s)
     period = round(STABILIZER_PERIOD_S / sim.settings.timestep_s)
-    gyro_deg_s = np.degrees(sim.index.columns(traj.sensordata, "torso_gyro"))
+    lag = round(delay_s / sim.settings.timestep_s)
+    gyro_deg_s = np.degrees(sim.index.columns(traj.sensordata, "torso_gyro")) + np.asarray(bias or (0.0,) * 3)
     legs = sim.index.leg_actuators.reshape(2, 5)
+    ff_deg, applied_deg = np.degrees(feed_forward), np.degrees(traj.ctrl[: sim.n_steps])
+    np.testing.assert_array_equal(applied_deg[:lag], ff_deg[:lag])  # before the first correction arrives
     checked = 0
-    for step in range(0, sim.n_steps, 7 * period):
+    for step in range(0, sim.n_steps - lag - period, 7 * period):
+        rows = slice(step + lag, step + lag + period)
         roll, pitch = gyro_deg_s[step, 0], gyro_deg_s[step, 1]
-        applied = np.degrees(traj.ctrl[step : step + period] - feed_forward[step : step + period])
         for column, gain, rate in ((1, gains[0], pitch), (3, gains[1], pitch), (0, gains[2], roll), (4, gains[3], roll)):
-            lo, hi = np.degrees(sim.model.actuator_ctrlrange[legs[:, column]].T)
-            want = np.clip(np.degrees(feed_forward[step : step + period, legs[:, column]]) + gain * rate, lo, hi)
-            np.testing.assert_allclose(np.degrees(feed_forward[step : step + period, legs[:, column]])
-                                       + applied[:, legs[:, column]], want, atol=1e-9)
-        knee = legs[:, 2]
-        np.testing.assert_allclose(applied[:, knee], 0.0, atol=1e-12)  # the knees get no feedback
+            joints = legs[:, column]
+            lo, hi = np.degrees(sim.model.actuator_ctrlrange[joints].T)
+            np.testing.assert_allclose(applied_deg[rows][:, joints], np.clip(ff_deg[rows][:, joints] + gain * rate, lo, hi),
+                                       atol=1e-9)
+        np.testing.assert_array_equal(applied_deg[rows][:, legs[:, 2]], ff_deg[rows][:, legs[:, 2]])
         checked += 1
     assert checked > 50 and np.abs(gyro_deg_s).max() > 1.0  # the torso moves, so the law was exercised
 

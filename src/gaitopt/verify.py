@@ -110,6 +110,8 @@ def verify_design(x, foot: str = "toed", settings: SimSettings | None = None, sa
     rate = float(np.mean([r["feasible"] for r in runs])) if runs else float("nan")
     by_factor = {}
     for factor in FACTORS:
+        if factor == "gyro" and settings.gait.stabilizer == "none":
+            continue  # an open-loop gait reads no gyro
         factor_runs = _walk_all(problem, x, [only_factor(p, factor) for p in draws[:factor_samples]])
         by_factor[factor] = float(np.mean([r["feasible"] for r in factor_runs])) if factor_runs else float("nan")
     weakest = min(by_factor, key=by_factor.get) if by_factor else ""

@@ -105,6 +105,8 @@ def _resume_or_start(store, config, force: bool) -> bool:
         diff = sorted(k for k in set(stored) | set(config.identity()) if stored.get(k) != config.identity().get(k))
         raise InputError(f"out: the run in this directory was made with a different config ({', '.join(diff)} differ); "
                          "use a new --out, or --force to resume it anyway")
+    if stored != config.identity():  # --force: the run goes on under the new config, the old one kept beside it
+        store.set_info(identity=config.identity(), forced_from=stored)
     store.set_info(config=to_dict(config), resumed=time.time())
     return True
 

@@ -20,6 +20,12 @@ ranges follow what the field randomizes for small humanoids (friction 0.4-1.0, l
 | trim        | +-1 deg per servo, independent          | horn spline and trim error               |
 | backlash    | 0 .. 0.5 deg of play per servo          | gear train play (a play operator)        |
 | torque      | torque limit x 0.9 .. 1.1               | supply voltage 10.8 V +-10 %             |
+| gyro        | +-2 deg/s offset on each rate axis      | a MEMS gyro's zero-rate offset           |
+
+The gyro offset only acts on a stabilized gait (gait.space); it is drawn from its own stream
+(seed, 1), so adding it left every other factor's draws as they were. A stabilized gait's
+feedback also passes through the servo delay: it reaches the joints `servo_delay_s` (plus the
+servo model's delay) after the reading it comes from.
 
 Pushes are not part of the joint draw: verify scores them apart, as the largest lateral impulse
 a gait survives.
@@ -55,6 +61,8 @@ class Perturbation:
     push_yaw_nm: float = 0.0
     push_start_s: float = 1.5
     push_duration_s: float = 0.1
+    #: Offset of the torso gyro's roll, pitch and yaw rates, deg/s (empty: none); read by a stabilizer only.
+    gyro_bias_deg_s: tuple = ()
 
     @property
     def changes_model(self) -> bool:
@@ -78,6 +86,7 @@ class PerturbationRanges:
     trim_deg: float = 1.0
     backlash_deg: float = 0.5
     torque: float = 0.1
+    gyro_bias_deg_s: float = 2.0
 
 
 #: Factor name -> the Perturbation fields it draws.
@@ -90,6 +99,7 @@ FACTORS = {
     "trim": ("trim_deg",),
     "backlash": ("backlash_deg",),
     "torque": ("torque_scale",),
+    "gyro": ("gyro_bias_deg_s",),
 }
 
 
@@ -97,8 +107,9 @@ def draw_perturbations(n: int, nbody: int, nu: int, seed: int,
                        ranges: PerturbationRanges = PerturbationRanges()) -> list[Perturbation]:
     """n joint draws of every factor, reproducible by seed (the same seed gives the same list)."""
     rng = np.random.default_rng(seed)
+    gyro = np.random.default_rng([seed, 1]).uniform(-ranges.gyro_bias_deg_s, ranges.gyro_bias_deg_s, (n, 3))
     out = []
-    for _ in range(n):
+    for k in range(n):
         masses = 1.0 + rng.uniform(-ranges.mass, ranges.mass, nbody)
         masses[0] = 1.0  # the world body
         out.append(Perturbation(
@@ -110,6 +121,7 @@ def draw_perturbations(n: int, nbody: int, nu: int, seed: int,
             torque_scale=float(1.0 + rng.uniform(-ranges.torque, ranges.torque)),
             floor_friction=float(rng.uniform(*ranges.friction)),
             mass_scale=tuple(masses.tolist()),
+            gyro_bias_deg_s=tuple(gyro[k].tolist()),
         ))
     return out
 

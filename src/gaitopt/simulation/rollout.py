@@ -192,7 +192,8 @@ class WalkSimulator:
         while len(alive) and step < self.n_steps:
             k = min(chunk_steps, self.n_steps - step)
             if gains is not None:
-                self._stabilize(controls, alive, step, k, gains, records["sensordata"][-1][alive, -1])
+                self._stabilize(controls, alive, step, k, gains, records["sensordata"][-1][alive, -1],
+                                [perturbations[i] for i in alive])
             out = b.rollout(k, controls[alive, step : step + k], control_spec=int(spec), record=_RECORD, ids=alive)
             for name in _RECORD:
                 full = np.zeros((n, k) + out[name].shape[2:])
@@ -232,22 +233,33 @@ class WalkSimulator:
         return np.array([space.gyro_gains_s(x) if good and len(x) == space.dim else np.zeros(4)
                          for x, good in zip(xs, ok)])
 
-    def _stabilize(self, controls, alive, step: int, k: int, gains, sensordata_now) -> None:
-        """Add the gyro feedback to the next k command rows of the alive walks (in place), clipped.
+    def _stabilize(self, controls, alive, step: int, k: int, gains, sensordata_now, perturbations) -> None:
+        """Write the gyro feedback of the reading at `step` into the command rows it will act on (in place).
 
-        Rates in the torso (IMU site) frame, deg/s: roll about x (forward), pitch about y (left).
-        Each gain moves both legs' joints of its group by the same angle: the legs share the
-        direction of a hip or ankle joint (gait.functions' convention).
+        Rates in the torso (IMU site) frame, deg/s, plus each walk's gyro offset: roll about x
+        (forward), pitch about y (left). The correction reaches the servos after the walk's servo
+        delay (the perturbation's plus the servo model's), for the k steps of one controller period;
+        the steps before the first correction arrives get none. Each gain moves both legs' joints of
+        its group by the same angle (the legs share the direction of a hip or ankle joint,
+        gait.functions' convention). Every row gets one correction, clipped to the joint range.
         """
         rate_deg_s = np.degrees(self.index.columns(sensordata_now, "torso_gyro"))
+        for j, p in enumerate(perturbations):
+            if p.gyro_bias_deg_s:
+                rate_deg_s[j] = rate_deg_s[j] + np.asarray(p.gyro_bias_deg_s)
         roll, pitch = rate_deg_s[:, 0], rate_deg_s[:, 1]
         g = gains[alive]
         delta_deg = np.zeros((len(alive), self.model.nu))
         legs = self.index.leg_actuators.reshape(2, 5)  # per leg: hip roll, hip pitch, knee, ankle pitch, ankle roll
         for column, value in ((1, g[:, 0] * pitch), (3, g[:, 1] * pitch), (0, g[:, 2] * roll), (4, g[:, 3] * roll)):
             delta_deg[:, legs[:, column]] = value[:, None]
-        rows = controls[alive, step : step + k, : self.model.nu] + np.radians(delta_deg)[:, None, :]
-        controls[alive, step : step + k, : self.model.nu] = self._clip(rows)
+        for j, (i, p) in enumerate(zip(alive, perturbations)):
+            first = step + round((p.servo_delay_s + self.params.servo.delay_s) / self.settings.timestep_s)
+            if first >= self.n_steps:
+                continue
+            rows = slice(first, min(first + k, self.n_steps))
+            controls[i, rows, : self.model.nu] = self._clip(controls[i, rows, : self.model.nu]
+                                                            + np.radians(delta_deg[j]))
 
     def _control_rows(self, ctrls, ok, perturbations) -> np.ndarray:
         """(n, n_steps, ncontrol) rows for the batch: commands, and pushes when any walk has one."""

@@ -56,8 +56,8 @@ _COLUMNS = ("forward_mm", "lateral_mm", "yaw_deg", "com_height_mm", "samples", "
 
 
 def design_hash(x) -> str:
-    """Stable identity of a design vector: SHA-256 of its float64 bytes."""
-    return hashlib.sha256(np.ascontiguousarray(x, dtype=np.float64).tobytes()).hexdigest()
+    """Stable identity of a design vector: SHA-256 of its float64 bytes (-0.0 counted as 0.0)."""
+    return hashlib.sha256((np.ascontiguousarray(x, dtype=np.float64) + 0.0).tobytes()).hexdigest()
 
 
 def _finite_or_none(value):
