@@ -31,17 +31,19 @@ class CliOutcome:
         self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
 
 
-@pytest.fixture
-def run_cli(capsys):
-    """Run `gaitopt ARGS...` in this process: its exit status and captured output."""
+def cli_in_process(capsys, *args) -> CliOutcome:
+    """Run `gaitopt ARGS...` in this process (fast): its exit status and captured output."""
     from gaitopt.cli.main import main
 
-    def run(*args):
-        try:
-            code = main(list(args))
-        except SystemExit as exc:  # argparse's usage errors
-            code = exc.code
-        captured = capsys.readouterr()
-        return CliOutcome(code, captured.out, captured.err)
+    try:
+        code = main(list(args))
+    except SystemExit as exc:  # argparse's usage errors
+        code = exc.code
+    captured = capsys.readouterr()
+    return CliOutcome(code, captured.out, captured.err)
 
-    return run
+
+@pytest.fixture
+def run_cli(capsys):
+    """`run_cli(*args)`: the gaitopt command line, in this process."""
+    return lambda *args: cli_in_process(capsys, *args)

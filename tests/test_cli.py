@@ -6,8 +6,7 @@ import sys
 
 import pytest
 
-from conftest import CliOutcome
-from gaitopt.cli.main import main
+from conftest import cli_in_process
 
 GAITOPT = [sys.executable, "-m", "gaitopt.cli.main"]
 
@@ -21,12 +20,7 @@ def run_here(capsys, monkeypatch, *args, cwd=None):
     """The same command in this process (fast), exit status and output captured."""
     if cwd is not None:
         monkeypatch.chdir(cwd)
-    try:
-        code = main(list(args))
-    except SystemExit as exc:  # argparse's usage errors
-        code = exc.code
-    captured = capsys.readouterr()
-    return CliOutcome(code, captured.out, captured.err)
+    return cli_in_process(capsys, *args)
 
 
 def test_model_json_has_the_documented_facts():

@@ -303,8 +303,12 @@ def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay
                      f"Files: {_e(paths['png'].name)}, {_e(paths['svg'].name)}.</figcaption></figure>")
 
     parts.append("<h2>Design vector (Eq. 10), deg</h2>")
-    parts.append(_design_table(np.asarray(row.x, dtype=float), _bounds(cfg), stored_settings(cfg).gait))
-    parts.append("<p class=sub>Each gait function is a + b cos(wt) + c sin(wt) + d cos(2wt), w = 2 pi / 1.2 s; "
+    space = stored_settings(cfg).gait
+    x = np.asarray(row.x, dtype=float)
+    parts.append(_design_table(x, _bounds(cfg), space))
+    sine2 = " + e sin(2wt) (knee and ankle)" if space.clearance else ""
+    parts.append(f"<p class=sub>Each gait function is a + b cos(wt) + c sin(wt) + d cos(2wt){sine2}, "
+                 f"w = 2 pi / {space.cycle_s(x):.3g} s; gait space {_e(space.describe())}; "
                  "bounds of the search in brackets. x = " + _e(" ".join(f"{v:.4f}" for v in row.x)) + "</p>")
 
     parts.append("<h2>Settings</h2><div class=grid>")
