@@ -170,3 +170,48 @@ def test_export_of_a_gyro_gait_names_its_gains(tmp_path, run_cli):
     out = run_cli("export", "--params", str(path), "-o", str(tmp_path / "walk.csv"))
     assert out.returncode == 0, out.stderr
     assert "gyro_pitch_hip_s = -0.0100" in out.stderr and "gyro mixing" in out.stderr
+
+
+@pytest.fixture(scope="module")
+def gyro_run(tmp_path_factory):
+    """A widened run of 3 simulations (random search, the paper's objective, narrow bounds)."""
+    from gaitopt.cli.main import main
+
+    root = tmp_path_factory.mktemp("gyro")
+    config = root / "narrow.toml"
+    config.write_text('objective = "paper"\n[simulation.gait]\nstabilizer = "gyro"\n[bounds]\n'
+                      + "".join(f"{n} = [{v - 0.3:.3f}, {v + 0.3:.3f}]\n"
+                                for n, v in zip(PAPER.names, DEFAULT_GAIT)))
+    out = root / "run"
+    assert main(["optimize", "--method", "random", "--budget", "3", "--workers", "serial", "--config", str(config),
+                 "--out", str(out), "--no-report", "--no-verify", "--json"]) == 0
+    return out
+
+
+def test_a_gyro_run_reports_in_its_own_space(gyro_run):
+    """best.json names the space; the report re-simulates the stored walk exactly and shows the gains."""
+    from gaitopt.gait.params_io import gait_space_of, load_params
+    from gaitopt.report.html import write_report
+
+    x, data = load_params(gyro_run / "best.json")
+    assert gait_space_of(data).stabilizer == "gyro" and len(x) == 20
+    page = write_report(gyro_run, video=False).read_text()
+    assert "design-extra" in page and "gyro_roll_ankle_s" in page
+    assert "database says" not in page
+
+
+def test_verify_adds_the_gyro_factor_only_to_a_stabilized_gait():
+    from gaitopt.verify import factors_for
+
+    assert "gyro" in factors_for(SimSettings(gait=GaitSpace(stabilizer="gyro")))
+    assert "gyro" not in factors_for(SimSettings()) and len(factors_for(SimSettings())) == 8
+
+
+@pytest.mark.slow
+def test_verify_of_a_gyro_gait_names_its_space_and_scores_the_gyro_offset(gyro_run):
+    from gaitopt.gait.params_io import gait_space_of, load_params
+    from gaitopt.verify import verify_design
+
+    x, data = load_params(gyro_run / "best.json")
+    v = verify_design(x, settings=SimSettings(gait=gait_space_of(data)), samples=1)
+    assert "gyro" in v["by_factor"] and "gyro (20)" in v["settings"]

@@ -91,6 +91,11 @@ def largest_push_survived(problem: GaitProblem, x: np.ndarray) -> float:
     return best
 
 
+def factors_for(settings: SimSettings) -> tuple[str, ...]:
+    """The perturbation factors that can act on a gait under these settings (an open-loop gait reads no gyro)."""
+    return tuple(f for f in FACTORS if f != "gyro" or settings.gait.stabilizer != "none")
+
+
 def verify_design(x, foot: str = "toed", settings: SimSettings | None = None, samples: int = 50, seed: int = 12345,
                   max_slip_mm: float | None = None, factor_samples: int = 10, servo=None) -> dict:
     """Re-simulate x (deg) under the checks of the module docstring; a JSON-ready report."""
@@ -109,9 +114,7 @@ def verify_design(x, foot: str = "toed", settings: SimSettings | None = None, sa
     runs = _walk_all(problem, x, draws[:samples])
     rate = float(np.mean([r["feasible"] for r in runs])) if runs else float("nan")
     by_factor = {}
-    for factor in FACTORS:
-        if factor == "gyro" and settings.gait.stabilizer == "none":
-            continue  # an open-loop gait reads no gyro
+    for factor in factors_for(settings):
         factor_runs = _walk_all(problem, x, [only_factor(p, factor) for p in draws[:factor_samples]])
         by_factor[factor] = float(np.mean([r["feasible"] for r in factor_runs])) if factor_runs else float("nan")
     weakest = min(by_factor, key=by_factor.get) if by_factor else ""
