@@ -5,8 +5,10 @@ engine's limit: one rollout call with the precomputed command sequence and nothi
 gaitopt's figure adds building the commands, the chunked batch with its fall checks, and every
 metric of `walk_metrics`. `--profile` adds MuJoCo's own per-stage timers, contacts and
 constraint rows per step, at the default setting and at each candidate of the fidelity study.
+`--gyro` prices the gyro stabilizer (gait.space): the same gait open loop and closed loop, where
+the batch steps one 10 ms controller period at a time.
 
-    python benchmarks/sim_speed.py [--repeats N] [--json] [--profile]
+    python benchmarks/sim_speed.py [--repeats N] [--json] [--profile] [--gyro]
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from gaitopt.gait.space import GaitSpace
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.simulation import SimSettings, WalkSimulator, walk_metrics
 
@@ -57,6 +60,18 @@ def measure(foot: str, repeats: int) -> dict:
             "real_time_factor": sim.settings.duration_s / full, "settings": sim.settings.describe()}
 
 
+def measure_gyro(repeats: int) -> dict:
+    """ms per toed walk of DEFAULT_GAIT open loop and with a gyro stabilizer (gains of the benchmark's gait)."""
+    space = GaitSpace(stabilizer="gyro")
+    open_loop, closed = WalkSimulator("toed"), WalkSimulator("toed", SimSettings(gait=space))
+    x = space.widen(DEFAULT_GAIT)
+    x[16:] = (-0.015, -0.015, 0.0065, 0.0128)
+    walk_metrics(closed.walk(x))  # warm-up
+    a = best_of(lambda: walk_metrics(open_loop.walk(DEFAULT_GAIT)), repeats)
+    b = best_of(lambda: walk_metrics(closed.walk(x)), repeats)
+    return {"open_loop_ms": a * 1e3, "gyro_ms": b * 1e3, "ratio": b / a}
+
+
 def profile(foot: str, settings: SimSettings) -> dict:
     """Per-step stage times (us), contacts and constraint rows of the default gait under `settings`."""
     sim = WalkSimulator(foot, settings)
@@ -86,7 +101,13 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--json", action="store_true", help="print one JSON object (toed foot)")
     parser.add_argument("--profile", action="store_true", help="MuJoCo's stage timers per setting and foot")
+    parser.add_argument("--gyro", action="store_true", help="open loop against the gyro stabilizer (toed)")
     args = parser.parse_args()
+    if args.gyro:
+        g = measure_gyro(args.repeats)
+        print(f"toed walk: open loop {g['open_loop_ms']:.1f} ms, gyro stabilizer {g['gyro_ms']:.1f} ms, "
+              f"ratio {g['ratio']:.3f}")
+        return
     if args.profile:
         print(f"{'setting':32} {'foot':5} {'ms/walk':>8} {'contacts':>9} {'rows':>6} {'iters':>6}  us per step: "
               + " ".join(STAGES))

@@ -19,8 +19,9 @@ step; between chunks, walks that have ended leave the batch:
 
 With a gyro stabilizer (gait.space, `stabilizer = "gyro"`) the batch steps one controller period
 (gait.space.STABILIZER_PERIOD_S) at a time: before each period, the torso gyro reading at the end
-of the period before, times each walk's gains, is added to its hip and ankle commands (clipped to
-the joint ranges). The trajectory records the commands applied.
+of the period before (plus the walk's gyro offset), times the walk's gains, is added to its hip and
+ankle commands for one period, starting one servo delay later (clipped to the joint ranges). The
+trajectory records the commands applied.
 
 The batch's state rows carry the solver's warm start, so a chunked walk is bit-identical to an
 unchunked one, and a walk gives the same numbers alone or in a batch, on any thread count.
