@@ -1,6 +1,6 @@
 """Run configuration: TOML file -> validated frozen dataclasses; command-line flags override it.
 
-Every option of a run lives here (see `docs/config.md` for an annotated example). Unknown keys,
+Every option of a run lives here (`configs/example.toml` holds each one, annotated, at its default). Unknown keys,
 wrong types, non-finite numbers and out-of-range values raise `InputError` with one line that
 names the field, the value and what is allowed.
 """
