@@ -1,8 +1,8 @@
 """Run configuration: TOML file -> validated frozen dataclasses; command-line flags override it.
 
-Every option of a run lives here (`configs/example.toml` holds each one, annotated, at its default). Unknown keys,
-wrong types, non-finite numbers and out-of-range values raise `InputError` with one line that
-names the field, the value and what is allowed.
+Every option of a run lives here; `configs/example.toml` holds each one, annotated, at its
+default. Unknown keys, wrong types, non-finite numbers and out-of-range values raise `InputError`
+with one line that names the field, the value and what is allowed.
 """
 
 from __future__ import annotations
