@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gaitopt.gait.functions import END_S, STOP_S, gait_functions, trig
-from gaitopt.gait.space import PAPER, STABILIZER_PERIOD_S, GaitSpace
+from gaitopt.gait.space import PAPER_SPACE, STABILIZER_PERIOD_S, GaitSpace
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.simulation.metrics import walk_metrics
 from gaitopt.simulation.rollout import WalkSimulator
@@ -19,7 +19,7 @@ EVERYTHING = GaitSpace(clearance=True, free_cycle=True, stabilizer="gyro")
 
 
 def test_names_units_and_bounds_follow_the_extensions():
-    assert PAPER.dim == 16 and PAPER.is_paper and PAPER.extra_bounds().shape == (0, 2)
+    assert PAPER_SPACE.dim == 16 and PAPER_SPACE.is_paper and PAPER_SPACE.extra_bounds().shape == (0, 2)
     assert EVERYTHING.names[16:] == ("e3", "e4", "cycle_s", "gyro_pitch_hip_s", "gyro_pitch_ankle_s",
                                      "gyro_roll_hip_s", "gyro_roll_ankle_s")
     assert EVERYTHING.units[16:] == ("deg", "deg", "s", "s", "s", "s", "s")
@@ -181,7 +181,7 @@ def gyro_run(tmp_path_factory):
     config = root / "narrow.toml"
     config.write_text('objective = "paper"\n[simulation.gait]\nstabilizer = "gyro"\n[bounds]\n'
                       + "".join(f"{n} = [{v - 0.3:.3f}, {v + 0.3:.3f}]\n"
-                                for n, v in zip(PAPER.names, DEFAULT_GAIT)))
+                                for n, v in zip(PAPER_SPACE.names, DEFAULT_GAIT)))
     out = root / "run"
     assert main(["optimize", "--method", "random", "--budget", "3", "--workers", "serial", "--config", str(config),
                  "--out", str(out), "--no-report", "--no-verify", "--json"]) == 0

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import asdict, fields
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError, parse_user_toml, read_user_file
 from .functions import PARAMETER_NAMES
-from .space import PAPER, GaitSpace
+from .space import PAPER_SPACE, GaitSpace
 
 ALLOWED_KEYS = {"x", "foot", "metrics", "objective", "method", "seed", "verify", "names", "feasible", "space"}
 
@@ -38,8 +39,8 @@ def gait_space_of(data: dict, source: str = "params") -> GaitSpace:
     """The gait space a params mapping names (key `space`), the paper's by default."""
     value = data.get("space")
     if value is None:
-        return PAPER
-    allowed = ("clearance", "free_cycle", "stabilizer")
+        return PAPER_SPACE
+    allowed = tuple(f.name for f in fields(GaitSpace))
     if not isinstance(value, dict) or set(value) - set(allowed):
         raise InputError(f"{source}.space: expected a table with keys {', '.join(allowed)}")
     try:
@@ -81,13 +82,12 @@ def load_params(path: str | Path) -> tuple[np.ndarray, dict]:
     return design_from_mapping(data), data
 
 
-def save_params(path: str | Path, x: np.ndarray, space: GaitSpace = PAPER, **extra) -> Path:
+def save_params(path: str | Path, x: np.ndarray, space: GaitSpace = PAPER_SPACE, **extra) -> Path:
     """Write a params file (JSON) atomically: temp file, then rename."""
     path = Path(path)
     payload = {"x": [float(v) for v in x], "names": list(space.names), **extra}
     if not space.is_paper:
-        payload["space"] = {"clearance": space.clearance, "free_cycle": space.free_cycle,
-                            "stabilizer": space.stabilizer}
+        payload["space"] = asdict(space)
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(json.dumps(payload, indent=2, default=float) + "\n")
     tmp.replace(path)

@@ -1,7 +1,7 @@
 """What a design vector can express: the paper's 16 coefficients, optionally widened (issue 11, item 4).
 
 `GaitSpace` names the design variables a gait has and turns a design vector into leg commands.
-The default, `PAPER`, is Eq. 10 exactly: 16 numbers, the cycle fixed at 1.2 s, open loop. Three
+The default, `PAPER_SPACE`, is Eq. 10 exactly: 16 numbers, the cycle fixed at 1.2 s, open loop. Three
 optional extensions add variables after the 16, in this order:
 
 - clearance (`clearance=True`): e3, e4, deg, the sin(2wt) terms of knee pitch and ankle pitch.
@@ -13,7 +13,7 @@ optional extensions add variables after the 16, in this order:
   as on a KHR-3HV with the gyro its owners add: the torso's pitch rate fed to both hip pitches
   and both ankle pitches, its roll rate to both hip rolls and both ankle rolls. The walk's
   controller applies them (simulation.rollout) every `STABILIZER_PERIOD_S` from the gyro reading
-  of the period before: a digital loop with one period of latency.
+  of the period before, and the correction reaches the servos one servo delay later.
 
 With every extension off and the extras at their neutral values (e = 0, cycle 1.2 s, gains 0) a
 widened design walks exactly as its first 16 numbers do in the paper's space.
@@ -144,4 +144,4 @@ class GaitSpace:
 
 
 #: Eq. 10 unchanged: the default.
-PAPER = GaitSpace()
+PAPER_SPACE = GaitSpace()

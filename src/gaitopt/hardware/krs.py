@@ -63,7 +63,7 @@ import numpy as np
 
 from ..errors import InputError, read_user_file, read_user_toml
 from ..gait.functions import JOIN_S, LEG_COMMAND_NAMES, WALK_S
-from ..gait.space import PAPER, GaitSpace
+from ..gait.space import PAPER_SPACE, GaitSpace
 from ..robot.mjcf import fixed_pose_deg
 from ..robot.model import robot_params
 from ..robot.parameters import SERVO_SPEED_LIMIT_RAD_S, servo_joint_names
@@ -301,7 +301,7 @@ def check_period(period_s: float) -> float:
     return float(period_s)
 
 
-def walk_joint_deg(x, t_s, foot: str = "toed", join_s: float = JOIN_S, space: GaitSpace = PAPER) -> np.ndarray:
+def walk_joint_deg(x, t_s, foot: str = "toed", join_s: float = JOIN_S, space: GaitSpace = PAPER_SPACE) -> np.ndarray:
     """All 17 joint commands of a walk at times `t_s` (s), deg, in `servo_joint_names()` order:
     the 10 leg commands of the gait functions, arms and head at the model's fixed pose.
 
@@ -334,7 +334,7 @@ def frames_from_deg(deg: np.ndarray, time_s: np.ndarray, robot_file: RobotFile, 
 
 
 def walk_frames(x, robot: RobotFile | None = None, period_s: float = DEFAULT_PERIOD_S, foot: str = "toed",
-                sample: str = "middle", join_s: float = JOIN_S, space: GaitSpace = PAPER) -> Frames:
+                sample: str = "middle", join_s: float = JOIN_S, space: GaitSpace = PAPER_SPACE) -> Frames:
     """The whole walk of design x (in `space`; the paper's 16 numbers, deg) as frames for every servo."""
     robot = robot or load_robot()
     period_s = check_period(period_s)

@@ -76,8 +76,7 @@ def _data_uri(path: Path, mime: str) -> str:
     return f"data:{mime};base64," + base64.b64encode(path.read_bytes()).decode("ascii")
 
 
-def _bounds(config: dict) -> np.ndarray:
-    space = stored_settings(config).gait
+def _bounds(config: dict, space) -> np.ndarray:
     overrides = {k: v for k, v in (config.get("bounds") or {}).items() if k in space.names}
     return design_bounds(space, overrides)
 
@@ -305,7 +304,7 @@ def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay
     parts.append("<h2>Design vector (Eq. 10), deg</h2>")
     space = stored_settings(cfg).gait
     x = np.asarray(row.x, dtype=float)
-    parts.append(_design_table(x, _bounds(cfg), space))
+    parts.append(_design_table(x, _bounds(cfg, space), space))
     sine2 = " + e sin(2wt) (knee and ankle)" if space.clearance else ""
     parts.append(f"<p class=sub>Each gait function is a + b cos(wt) + c sin(wt) + d cos(2wt){sine2}, "
                  f"w = 2 pi / {space.cycle_s(x):.3g} s; gait space {_e(space.describe())}; "

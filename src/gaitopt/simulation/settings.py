@@ -41,7 +41,7 @@ from dataclasses import dataclass, field, replace
 import mujoco
 
 from ..gait.functions import JOIN_S, WALK_S
-from ..gait.space import PAPER, GaitSpace
+from ..gait.space import PAPER_SPACE, GaitSpace
 
 #: Sampling period of the walk record, s (paper: one step = 0.02 s).
 SAMPLE_S = 0.02
@@ -100,7 +100,7 @@ class SimSettings:
     join_s: float = JOIN_S
     #: What a design vector expresses and whether a stabilizer closes the loop (gait.space; table
     #: `[simulation.gait]`): the paper's 16 open-loop coefficients by default.
-    gait: GaitSpace = field(default_factory=lambda: PAPER)
+    gait: GaitSpace = field(default_factory=lambda: PAPER_SPACE)
     duration_s: float = WALK_S
     sample_s: float = SAMPLE_S
 
