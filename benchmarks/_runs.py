@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from gaitopt.cli.commands import build_problem
 from gaitopt.config import load_config
 from gaitopt.executors import make_executor
 from gaitopt.optimizers import minimize
@@ -19,7 +18,7 @@ def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, work
     verification with `samples` new perturbations says of it.
     """
     config = load_config(None, {**overrides, "budget": budget, "seed": seed})
-    problem = build_problem(config)
+    problem = config.problem()
     out.mkdir(parents=True, exist_ok=True)
     executor = make_executor(workers)
     try:
@@ -30,11 +29,11 @@ def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, work
     finally:
         executor.shutdown()
     m = result.metrics
-    row = {"seed": seed, "space": config.simulation.gait.describe(), "nfev": result.nfev, "simulations": simulations,
+    row = {"seed": seed, "space": config.gait.describe(), "nfev": result.nfev, "simulations": simulations,
            "feasible": result.feasible, "forward_mm": m.get("forward_mm"), "forward_q_mm": m.get("forward_q_mm"),
            "walk_feasible_rate": m.get("feasible_rate"), "slip_mm": m.get("slip_mm"), "x": [float(v) for v in result.x]}
     if result.feasible:
-        v = verify_design(result.x, config.foot, config.simulation, samples=samples)
+        v = verify_design(problem, result.x, draws=samples)
         row.update(verified_feasible_rate=v["feasible_rate"], verified_forward_median_mm=v["forward_mm"]["median"],
                    dt_half_ok=v["dt_half_within_tolerance"], contact_model_ok=v["contact_model_within_tolerance"],
                    contact_model_feasible=v["contact_model"]["feasible"], weakest_factor=v["weakest_factor"],

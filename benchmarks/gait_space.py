@@ -27,11 +27,11 @@ from _runs import optimize_and_verify
 
 SPACES = {
     "paper": {},
-    "clearance": {"simulation.gait.clearance": True},
-    "cycle": {"simulation.gait.free_cycle": True},
-    "gyro": {"simulation.gait.stabilizer": "gyro"},
-    "all": {"simulation.gait.clearance": True, "simulation.gait.free_cycle": True,
-            "simulation.gait.stabilizer": "gyro"},
+    "clearance": {"gait.clearance": True},
+    "cycle": {"gait.free_cycle": True},
+    "gyro": {"gait.stabilizer": "gyro"},
+    "all": {"gait.clearance": True, "gait.free_cycle": True,
+            "gait.stabilizer": "gyro"},
 }
 
 

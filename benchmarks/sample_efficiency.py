@@ -46,7 +46,6 @@ from pathlib import Path
 
 import numpy as np
 
-from gaitopt.cli.commands import build_problem
 from gaitopt.config import DEFAULT_BUDGET, RunConfig, to_dict
 from gaitopt.errors import InputError
 from gaitopt.executors import make_executor
@@ -120,8 +119,8 @@ def make_problem(objective: str, foot: str, integrator: str | None, timestep_s: 
     """The benchmark's problem: `gaitopt optimize`'s for that objective, foot and physics (else defaults)."""
     config = RunConfig()
     changes = {k: v for k, v in (("integrator", integrator), ("timestep_s", timestep_s)) if v is not None}
-    return build_problem(dataclasses.replace(config, objective=objective, foot=foot,
-                                             simulation=dataclasses.replace(config.simulation, **changes)))
+    return dataclasses.replace(config, objective=objective, foot=foot,
+                               simulation=dataclasses.replace(config.simulation, **changes)).problem()
 
 
 def run_dir(out: Path, problem: GaitProblem, variant: Variant, seed: int, budget: int) -> Path:
@@ -238,7 +237,7 @@ def verified_rate(row, directory: Path, problem: GaitProblem, samples: int, log=
     from gaitopt.verify import verify_design
 
     start = time.perf_counter()
-    report = verify_design(row.x, foot=problem.foot, settings=problem.settings, samples=samples, factor_samples=0,
+    report = verify_design(problem, row.x, draws=samples, factor_draws=0,
                            max_slip_mm=problem.max_slip_mm)
     path.write_text(json.dumps({"x": [float(v) for v in row.x], "samples": samples,
                                 "feasible_rate": report["feasible_rate"], "verdict": report["verdict"],

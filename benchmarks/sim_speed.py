@@ -63,7 +63,7 @@ def measure(foot: str, repeats: int) -> dict:
 def measure_gyro(repeats: int) -> dict:
     """ms per toed walk of DEFAULT_GAIT open loop and with a gyro stabilizer (gains of the benchmark's gait)."""
     space = GaitSpace(stabilizer="gyro")
-    open_loop, closed = WalkSimulator("toed"), WalkSimulator("toed", SimSettings(gait=space))
+    open_loop, closed = WalkSimulator("toed"), WalkSimulator("toed", space=space)
     x = space.widen(DEFAULT_GAIT)
     x[16:] = (-0.015, -0.015, 0.0065, 0.0128)
     walk_metrics(closed.walk(x))  # warm-up

@@ -11,6 +11,7 @@ import pytest
 from gaitopt.gait.functions import END_S, STOP_S, gait_functions, trig
 from gaitopt.gait.space import PAPER_SPACE, STABILIZER_PERIOD_S, GaitSpace
 from gaitopt.problem.defaults import DEFAULT_GAIT
+from gaitopt.problem.problem import GaitProblem
 from gaitopt.simulation.metrics import walk_metrics
 from gaitopt.simulation.rollout import WalkSimulator
 from gaitopt.simulation.settings import SimSettings
@@ -69,7 +70,7 @@ def test_sole_flat_prior_holds_for_the_clearance_terms():
 
 def test_neutral_extras_walk_exactly_as_the_paper_design():
     paper = walk_metrics(WalkSimulator("toed").walk(DEFAULT_GAIT))
-    widened = walk_metrics(WalkSimulator("toed", SimSettings(gait=EVERYTHING)).walk(EVERYTHING.widen(DEFAULT_GAIT)))
+    widened = walk_metrics(WalkSimulator("toed", space=EVERYTHING).walk(EVERYTHING.widen(DEFAULT_GAIT)))
     for key in ("forward_mm", "lateral_mm", "yaw_deg", "com_height_mm", "samples", "slip_mm"):
         assert widened[key] == paper[key], key
 
@@ -81,7 +82,7 @@ def test_gyro_commands_follow_the_control_law(delay_s, bias):
     from gaitopt.simulation.perturbations import Perturbation
 
     space = GaitSpace(stabilizer="gyro")
-    sim = WalkSimulator("toed", SimSettings(gait=space))
+    sim = WalkSimulator("toed", space=space)
     x = space.widen(DEFAULT_GAIT)
     gains = np.array([-0.01, -0.008, 0.006, -0.004])
     x[16:] = gains
@@ -112,7 +113,7 @@ def test_gyro_commands_follow_the_control_law(delay_s, bias):
 def test_pitch_feedback_of_the_wrong_sign_makes_the_walk_fall():
     """Positive feedback of the torso's pitch rate (0.02 s) throws the robot over; zero gain walks."""
     space = GaitSpace(stabilizer="gyro")
-    sim = WalkSimulator("toed", SimSettings(gait=space))
+    sim = WalkSimulator("toed", space=space)
     x = space.widen(DEFAULT_GAIT)
     x[16:18] = 0.02
     fallen = sim.walk(x)
@@ -141,23 +142,22 @@ def test_widened_params_round_trip_and_cli_walk(tmp_path, run_cli):
 
 
 def test_config_gait_table_widens_the_problem(tmp_path):
-    from gaitopt.cli.commands import build_problem
     from gaitopt.config import load_config
     from gaitopt.errors import InputError
 
     cfg = tmp_path / "c.toml"
-    cfg.write_text('objective = "paper"\n[simulation.gait]\nstabilizer = "gyro"\nfree_cycle = true\n'
+    cfg.write_text('objective = "paper"\n[gait]\nstabilizer = "gyro"\nfree_cycle = true\n'
                    '[bounds]\ncycle_s = [1.0, 1.4]\n')
-    problem = build_problem(load_config(cfg))
+    problem = load_config(cfg).problem()
     assert problem.dim == 21 and problem.names[16] == "cycle_s"
     np.testing.assert_array_equal(problem.bounds[16], [1.0, 1.4])
     np.testing.assert_array_equal(problem.bounds[17], [-0.05, 0.05])
-    cfg.write_text('[simulation.gait]\nstabilizer = "pid"\n')
-    with pytest.raises(InputError, match="simulation.gait.stabilizer = 'pid' is not one of none, gyro"):
+    cfg.write_text('[gait]\nstabilizer = "pid"\n')
+    with pytest.raises(InputError, match="gait.stabilizer = 'pid' is not one of none, gyro"):
         load_config(cfg)
     cfg.write_text('[bounds]\ne3 = [-1, 1]\n')
     with pytest.raises(InputError, match="bounds.e3: the gait space paper \\(16\\) has no such variable"):
-        build_problem(load_config(cfg))
+        load_config(cfg).problem()
 
 
 def test_export_of_a_gyro_gait_names_its_gains(tmp_path, run_cli):
@@ -179,7 +179,7 @@ def gyro_run(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("gyro")
     config = root / "narrow.toml"
-    config.write_text('objective = "paper"\n[simulation.gait]\nstabilizer = "gyro"\n[bounds]\n'
+    config.write_text('objective = "paper"\n[gait]\nstabilizer = "gyro"\n[bounds]\n'
                       + "".join(f"{n} = [{v - 0.3:.3f}, {v + 0.3:.3f}]\n"
                                 for n, v in zip(PAPER_SPACE.names, DEFAULT_GAIT)))
     out = root / "run"
@@ -203,8 +203,8 @@ def test_a_gyro_run_reports_in_its_own_space(gyro_run):
 def test_verify_adds_the_gyro_factor_only_to_a_stabilized_gait():
     from gaitopt.verify import factors_for
 
-    assert "gyro" in factors_for(SimSettings(gait=GaitSpace(stabilizer="gyro")))
-    assert "gyro" not in factors_for(SimSettings()) and len(factors_for(SimSettings())) == 8
+    assert "gyro" in factors_for(GaitProblem(space=GaitSpace(stabilizer="gyro")))
+    assert "gyro" not in factors_for(GaitProblem()) and len(factors_for(GaitProblem())) == 8
 
 
 @pytest.mark.slow
@@ -213,5 +213,5 @@ def test_verify_of_a_gyro_gait_names_its_space_and_scores_the_gyro_offset(gyro_r
     from gaitopt.verify import verify_design
 
     x, data = load_params(gyro_run / "best.json")
-    v = verify_design(x, settings=SimSettings(gait=gait_space_of(data)), samples=1)
+    v = verify_design(GaitProblem(space=gait_space_of(data)), x, draws=1)
     assert "gyro" in v["by_factor"] and "gyro (20)" in v["settings"]

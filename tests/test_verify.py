@@ -15,7 +15,7 @@ def test_verify_reports_the_model_form_check_and_each_factor():
     """verify's other-contact-model walk is exactly the gait walked under that setting, its changes are
     the differences, and the weakest factor is the one with the lowest feasible rate."""
     settings = SimSettings()
-    v = verify_design(DEFAULT_GAIT, "flat", settings, samples=2, seed=5, factor_samples=2)
+    v = verify_design(GaitProblem(foot="flat", settings=settings), DEFAULT_GAIT, draws=2, seed=5, factor_draws=2)
     other = GaitProblem(foot="flat", settings=settings.other_contact_model()).evaluate(DEFAULT_GAIT)
     assert v["contact_model"]["forward_mm"] == other["forward_mm"]
     assert v["contact_model_change"]["yaw_deg"] == abs(other["yaw_deg"] - v["nominal"]["yaw_deg"])
@@ -53,8 +53,8 @@ def test_backlash_is_a_play_operator():
 
 
 def test_verify_is_reproducible_and_reports_spreads():
-    a = verify_design(DEFAULT_GAIT, "flat", samples=3, seed=9)
-    b = verify_design(DEFAULT_GAIT, "flat", samples=3, seed=9)
+    a = verify_design(GaitProblem(foot="flat"), DEFAULT_GAIT, draws=3, seed=9)
+    b = verify_design(GaitProblem(foot="flat"), DEFAULT_GAIT, draws=3, seed=9)
     assert a == b
     assert len(a["perturbed"]) == 3
     # The rate is the fraction of the perturbed walks (not the nominal one) that are feasible,

@@ -16,7 +16,7 @@ import numpy as np
 
 from .errors import InputError, read_user_toml
 from .gait.functions import PARAMETER_NAMES
-from .gait.space import CLEARANCE_VARIABLES, CYCLE_VARIABLES, GYRO_VARIABLES, STABILIZERS
+from .gait.space import CLEARANCE_VARIABLES, CYCLE_VARIABLES, GYRO_VARIABLES, PAPER_SPACE, STABILIZERS, GaitSpace
 from .optimizers.baselines import CmaesOptions, DeOptions, RandomOptions
 from .optimizers.minimize import METHODS
 from .optimizers.peers import NevergradOptions, OptunaGpOptions, OptunaTpeOptions
@@ -36,7 +36,8 @@ MAX_BUDGET = 1_000_000
 class VerifyOptions:
     """Verification of the best gait: perturbed re-simulations drawn with a fixed seed."""
 
-    samples: int = 50
+    #: Perturbed walks, one per draw of simulation.perturbations' distribution.
+    draws: int = 50
     seed: int = 12345
 
 
@@ -79,6 +80,9 @@ class RunConfig:
     #: Per-variable bounds overrides, in the variable's unit (deg; s for cycle_s and the gyro gains):
     #: name -> [low, high].
     bounds: dict = field(default_factory=dict)
+    #: What a design vector expresses (table `[gait]`, gait.space): the paper's 16 open-loop
+    #: coefficients by default; clearance terms, a free cycle and a gyro stabilizer widen it.
+    gait: GaitSpace = field(default_factory=lambda: PAPER_SPACE)
     simulation: SimSettings = field(default_factory=SimSettings)
     sao: SaoOptions = field(default_factory=SaoOptions)
     de: DeOptions = field(default_factory=DeOptions)
@@ -93,8 +97,25 @@ class RunConfig:
     verify: VerifyOptions = field(default_factory=VerifyOptions)
 
     def bounds_array(self) -> np.ndarray:
-        """(dim, 2) bounds of the run's gait space (simulation.gait) with the overrides applied."""
-        return design_bounds(self.simulation.gait, self.bounds)
+        """(dim, 2) bounds of the run's gait space (`gait`) with the overrides applied."""
+        return design_bounds(self.gait, self.bounds)
+
+    def problem(self):
+        """The run's problem, built here and nowhere else: a RobustGaitProblem for the robust
+        objective, else the paper's GaitProblem; foot, physics, servo model, design space and bounds
+        from this config."""
+        from .problem.problem import GaitProblem, RobustGaitProblem
+
+        b = self.bounds_array()
+        common = dict(foot=self.foot, settings=self.simulation, servo=self.servo, space=self.gait,
+                      lower=tuple(float(v) for v in b[:, 0]), upper=tuple(float(v) for v in b[:, 1]),
+                      max_slip_mm=self.max_slip_mm or None)
+        if self.objective == "robust":
+            r = self.robust
+            return RobustGaitProblem(**common, walks_per_evaluation=r.walks_per_evaluation, quantile=r.quantile,
+                                     chance=r.chance, max_slip_ratio=r.max_slip_ratio or None,
+                                     perturbation_seed=r.perturbation_seed)
+        return GaitProblem(**common)
 
     def method_options(self):
         """The options dataclass of the chosen method (table `optuna_tpe` for method optuna-tpe)."""
@@ -176,7 +197,7 @@ RANGES = {
     "servo.armature_kgm2": (0.0, 1.0),
     "servo.frictionloss_nm": (0.0, 10.0),
     "servo.delay_s": (0.0, 0.5),
-    "verify.samples": (0, 100000),
+    "verify.draws": (0, 100000),
     "verify.seed": (0, 2**32 - 1),
 }
 CHOICES = {
@@ -187,7 +208,7 @@ CHOICES = {
     "simulation.cone": tuple(CONES),
     "simulation.solver": tuple(SOLVERS),
     "simulation.jacobian": tuple(JACOBIANS),
-    "simulation.gait.stabilizer": STABILIZERS,
+    "gait.stabilizer": STABILIZERS,
     "de.strategy": ("best1bin", "rand1bin", "currenttobest1bin", "best2bin", "rand2bin"),
 }
 
@@ -314,15 +335,40 @@ def to_dict(obj) -> dict:
 
 
 def from_dict(data: dict) -> RunConfig:
-    """Inverse of `to_dict` (for a config stored in a run database)."""
-    return _build(RunConfig, data)
+    """Inverse of `to_dict` (for a config stored in a run database; older layouts read too)."""
+    return _build(RunConfig, _current_layout(data))
+
+
+def _current_layout(data: dict) -> dict:
+    """A stored config in today's layout: the design space moved from `simulation.gait` to `gait`."""
+    data = dict(data or {})
+    simulation = dict(data.get("simulation") or {})
+    if "gait" in simulation:
+        data.setdefault("gait", simulation.pop("gait"))
+        data["simulation"] = simulation
+    return data
+
+
+def stored_config(config: dict | None) -> RunConfig:
+    """The RunConfig of a stored run config, keys that this version no longer has left out."""
+    data = _current_layout(config or {})
+
+    def known(cls, values: dict) -> dict:
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        out = {}
+        for k, v in values.items():
+            if k not in fields:
+                continue
+            default = getattr(cls(), k)
+            out[k] = known(type(default), v) if dataclasses.is_dataclass(default) and isinstance(v, dict) else v
+        return out
+
+    return _build(RunConfig, known(RunConfig, data))
 
 
 def stored_settings(config: dict | None) -> SimSettings:
-    """The physics of a stored run config (its 'simulation' table; keys of older versions are ignored)."""
-    names = {f.name for f in dataclasses.fields(SimSettings)}
-    values = (config or {}).get("simulation") or {}
-    return SimSettings(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in values.items() if k in names})
+    """The physics of a stored run config (its 'simulation' table)."""
+    return stored_config(config).simulation
 
 
 _ = SurrogateOptions  # referenced through SaoOptions.surrogate

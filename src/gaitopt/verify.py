@@ -4,11 +4,11 @@ An optimizer exploits whatever the simulator lets it (DESIGN.md section 5), so e
 gait is re-simulated
 1. at half the integrator time step (numerical convergence),
 2. under the other contact model (`SimSettings.other_contact_model`: the model-form check),
-3. under `samples` joint draws of every hardware and environment factor of
+3. under `draws` joint draws of every hardware and environment factor of
    `simulation.perturbations` (friction 0.4-1.0, link masses, servo gain, torque limit, delay,
    per-servo trim, backlash, design noise), with a fixed seed,
 4. one factor at a time (`by_factor`: each factor's feasible rate over the first
-   `factor_samples` draws, each keeping only that factor, and the factor that breaks the gait most),
+   `factor_draws` draws, each keeping only that factor, and the factor that breaks the gait most),
 5. under lateral pushes of growing impulse on the torso: the largest impulse survived, in N*s.
 
 Tolerances (dt/2 and contact model): forward 5 mm, lateral 5 mm, yaw 1 deg. A gait is "robust"
@@ -23,9 +23,7 @@ import numpy as np
 
 from .executors.cores import available_cores
 from .problem.problem import GaitProblem, com_height_min_mm
-from .robot.parameters import ServoParams
 from .simulation.perturbations import FACTORS, Perturbation, PerturbationRanges, draw_perturbations, only_factor
-from .simulation.settings import SimSettings
 
 #: A gait is robust when at least this fraction of perturbed walks is feasible.
 ROBUST_RATE = 0.8
@@ -91,38 +89,40 @@ def largest_push_survived(problem: GaitProblem, x: np.ndarray) -> float:
     return best
 
 
-def factors_for(settings: SimSettings) -> tuple[str, ...]:
-    """The perturbation factors that can act on a gait under these settings (an open-loop gait reads no gyro)."""
-    return tuple(f for f in FACTORS if f != "gyro" or settings.gait.stabilizer != "none")
+def factors_for(problem: GaitProblem) -> tuple[str, ...]:
+    """The perturbation factors that can act on the problem's gaits (an open-loop gait reads no gyro)."""
+    return tuple(f for f in FACTORS if f != "gyro" or problem.space.stabilizer != "none")
 
 
-def verify_design(x, foot: str = "toed", settings: SimSettings | None = None, samples: int = 50, seed: int = 12345,
-                  max_slip_mm: float | None = None, factor_samples: int = 10, servo=None) -> dict:
-    """Re-simulate x (deg) under the checks of the module docstring; a JSON-ready report."""
-    settings = settings or SimSettings()
+def verify_design(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, factor_draws: int = 10) -> dict:
+    """Re-simulate x (problem units, deg) under the checks of the module docstring; a JSON-ready report.
+
+    `problem` gives the walk: foot, physics (the verify setting), servo model, design space and
+    constraints; each walk is scored as a single walk of the paper's problem with those constraints.
+    """
+    problem = problem.single_walk()
+    settings = problem.settings
     x = np.asarray(x, dtype=float)
-    common = dict(foot=foot, max_slip_mm=max_slip_mm, servo=servo or ServoParams())
-    problem = GaitProblem(settings=settings, **common)
     nominal = problem.evaluate(x)
-    half = GaitProblem(settings=settings.halved(), **common).evaluate(x)
+    half = problem.with_settings(settings.halved()).evaluate(x)
     other_settings = settings.other_contact_model()
-    other = GaitProblem(settings=other_settings, **common).evaluate(x)
+    other = problem.with_settings(other_settings).evaluate(x)
     dt_change, contact_change = _changes(half, nominal), _changes(other, nominal)
     model = problem.simulator().model
-    factor_samples = min(factor_samples, samples)  # the one-factor walks reuse the joint draws' values
-    draws = draw_perturbations(samples, model.nbody, model.nu, seed)
-    runs = _walk_all(problem, x, draws[:samples])
+    factor_draws = min(factor_draws, draws)  # the one-factor walks reuse the joint draws' values
+    perturbations = draw_perturbations(draws, model.nbody, model.nu, seed)
+    runs = _walk_all(problem, x, perturbations[:draws])
     rate = float(np.mean([r["feasible"] for r in runs])) if runs else float("nan")
     by_factor = {}
-    for factor in factors_for(settings):
-        factor_runs = _walk_all(problem, x, [only_factor(p, factor) for p in draws[:factor_samples]])
+    for factor in factors_for(problem):
+        factor_runs = _walk_all(problem, x, [only_factor(p, factor) for p in perturbations[:factor_draws]])
         by_factor[factor] = float(np.mean([r["feasible"] for r in factor_runs])) if factor_runs else float("nan")
     weakest = min(by_factor, key=by_factor.get) if by_factor else ""
     dt_ok, contact_ok = _within(dt_change), _within(contact_change) and other["feasible"] == nominal["feasible"]
     report = {
-        "foot": foot,
-        "settings": settings.describe(),
-        "samples": samples,
+        "foot": problem.foot,
+        "settings": problem.describe(),
+        "draws": draws,
         "seed": seed,
         "nominal": scalars(nominal),
         "dt_half": scalars(half),

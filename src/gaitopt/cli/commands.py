@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
-from .common import (FEET, add_gait_arguments, load_gait, load_servo, parse_number, print_json, servo_overrides,
+from .common import (FEET, add_gait_arguments, load_gait, parse_number, print_json, servo_overrides,
                      write_json)
 from ..optimizers.minimize import METHODS
 
@@ -52,7 +52,7 @@ def register(sub) -> None:
 
     p = sub.add_parser("verify", help="re-simulate a gait at dt/2, under the other contact model and perturbations")
     add_gait_arguments(p)
-    p.add_argument("--samples", type=str, default="50", help="perturbed walks (default 50)")
+    p.add_argument("--draws", type=str, default="50", help="perturbed walks, one per draw (default 50)")
     p.add_argument("--seed", type=str, default="12345", help="seed of the perturbations")
     p.add_argument("--json", action="store_true", help="one JSON object")
     p.set_defaults(func=cmd_verify)
@@ -73,21 +73,6 @@ def _check_out_dir(out: Path) -> None:
         probe.unlink()
     except OSError as exc:
         raise InputError(f"out: cannot write in '{out}': {exc.strerror}") from None
-
-
-def build_problem(config):
-    """The GaitProblem of a run config."""
-    from ..problem.problem import GaitProblem, RobustGaitProblem
-
-    b = config.bounds_array()
-    common = dict(foot=config.foot, settings=config.simulation, servo=config.servo, lower=tuple(float(v) for v in b[:, 0]),
-                  upper=tuple(float(v) for v in b[:, 1]), max_slip_mm=config.max_slip_mm or None)
-    if config.objective == "robust":
-        r = config.robust
-        return RobustGaitProblem(**common, walks_per_evaluation=r.walks_per_evaluation, quantile=r.quantile,
-                                 chance=r.chance, max_slip_ratio=r.max_slip_ratio or None,
-                                 perturbation_seed=r.perturbation_seed)
-    return GaitProblem(**common)
 
 
 def _resume_or_start(store, config, force: bool) -> bool:
@@ -156,9 +141,9 @@ def cmd_optimize(args) -> int:
         "max_slip_mm": parse_number("max-slip", args.max_slip, float),
         "objective": args.objective,
         "robust.walks_per_evaluation": parse_number("robust", args.robust, int, 1, 100),
-        "simulation.gait.clearance": args.clearance,
-        "simulation.gait.free_cycle": args.free_cycle,
-        "simulation.gait.stabilizer": args.stabilizer,
+        "gait.clearance": args.clearance,
+        "gait.free_cycle": args.free_cycle,
+        "gait.stabilizer": args.stabilizer,
     }
     overrides.update(servo_overrides(args.servo))
     config = load_config(args.config, overrides)
@@ -170,7 +155,7 @@ def cmd_optimize(args) -> int:
         parse_scheduler(config.scheduler)
     out = Path(args.out)
     _check_out_dir(out)
-    problem = build_problem(config)
+    problem = config.problem()
     store = RunDatabase.in_directory(out)
     try:
         resumed = _resume_or_start(store, config, args.force)
@@ -195,7 +180,7 @@ def cmd_optimize(args) -> int:
         finally:
             executor.shutdown(wait=False, cancel_futures=True)
         bar.close()
-        save_params(out / "best.json", result.x, space=config.simulation.gait, foot=config.foot, method=config.method, seed=config.seed,
+        save_params(out / "best.json", result.x, space=config.gait, foot=config.foot, method=config.method, seed=config.seed,
                     objective=result.fun, feasible=result.feasible,
                     metrics={k: v for k, v in result.metrics.items() if isinstance(v, (int, float, bool, str))})
         summary = {
@@ -203,12 +188,12 @@ def cmd_optimize(args) -> int:
             "forward_mm": result.metrics.get("forward_mm"), "lateral_mm": result.metrics.get("lateral_mm"),
             "yaw_deg": result.metrics.get("yaw_deg"), "com_height_mm": result.metrics.get("com_height_mm"),
             "objective": result.fun, "slip_mm": result.metrics.get("slip_mm"), "wall_s": round(result.wall_s, 2),
-            "resumed": resumed, "objective_kind": config.objective, "settings": config.simulation.describe(),
+            "resumed": resumed, "objective_kind": config.objective, "settings": problem.describe(),
         }
         if config.objective == "robust":
             summary["walk_feasible_rate"] = result.metrics.get("feasible_rate")
             summary[f"forward_p{config.robust.quantile * 100:g}_mm"] = result.metrics.get("forward_q_mm")
-        extra = _after_run(args, config, out, result)
+        extra = _after_run(args, config, problem, out, result)
         summary.update(extra)
         store.set_info(summary=summary)
     finally:
@@ -224,7 +209,7 @@ def cmd_optimize(args) -> int:
     return 0
 
 
-def _after_run(args, config, out: Path, result) -> dict:
+def _after_run(args, config, problem, out: Path, result) -> dict:
     """Verification and report, where those parts are installed."""
     extra: dict = {}
     try:
@@ -232,8 +217,7 @@ def _after_run(args, config, out: Path, result) -> dict:
     except ImportError:
         verify_design = None
     if verify_design is not None and not args.no_verify and result.feasible:
-        v = verify_design(result.x, config.foot, config.simulation, samples=config.verify.samples, seed=config.verify.seed,
-                          servo=config.servo)
+        v = verify_design(problem, result.x, draws=config.verify.draws, seed=config.verify.seed)
         write_json(out / "verify.json", v)
         extra["feasible_rate"] = v["feasible_rate"]
         extra["verified_forward_median_mm"] = v["forward_mm"]["median"]
@@ -271,16 +255,16 @@ def cmd_verify(args) -> int:
     """`gaitopt verify`: dt/2, the other contact model, perturbations one factor at a time and together, pushes."""
     from ..verify import verify_design
 
-    samples = parse_number("samples", args.samples, int, 0, 10000)
+    draws = parse_number("draws", args.draws, int, 0, 10000)
     seed = parse_number("seed", args.seed, int, 0, 2**32 - 1)
-    x, foot, settings, source = load_gait(args, allow_default=False)
-    report = verify_design(x, foot, settings, samples=samples, seed=seed, servo=load_servo(args))
+    x, problem, source = load_gait(args, allow_default=False)
+    report = verify_design(problem, x, draws=draws, seed=seed)
     if args.run_dir:
         write_json(Path(args.run_dir) / "verify.json", report)
     if args.json:
         print_json({k: v for k, v in report.items() if k != "perturbed"})
         return 0
-    print(f"verification of the {source}: {samples} perturbations (seed {seed})")
+    print(f"verification of the {source}: {draws} perturbations (seed {seed})")
     print(f"  physics: {report['settings']}")
     rows = (("nominal", report["nominal"], ""), ("dt/2", report["dt_half"], report["dt_half_within_tolerance"]),
             ("contact", report["contact_model"], report["contact_model_within_tolerance"]))

@@ -54,21 +54,23 @@ def add_gait_arguments(p, run_dir_optional: bool = True) -> None:
 
 
 def load_gait(args, allow_default: bool = True):
-    """(x, foot, SimSettings, source) of the gait that RUN_DIR, --params or neither names.
+    """(x, problem, source) of the gait that RUN_DIR, --params or neither names.
 
-    The settings' gait space (`settings.gait`) is the design's own (params key `space`).
+    The problem is the run's own (its stored config: foot, physics, servo model, constraints) or,
+    for a params file, the default problem; --config replaces its physics, --foot its foot and
+    --servo its servo model. Its design space is the design's own (params key `space`).
     """
     from dataclasses import replace
 
-    from ..config import load_config, stored_settings
+    from ..config import RunConfig, load_config, stored_config
     from ..gait.params_io import gait_space_of, load_params
-    from ..problem.defaults import DEFAULT_GAIT
+    from ..problem.defaults import DEFAULT_BOUNDS, DEFAULT_GAIT
     from ..storage.rundb import RunDatabase
 
     run_dir, params = getattr(args, "run_dir", None), getattr(args, "params", None)
     if run_dir and params:
         raise InputError("source: give either RUN_DIR or --params FILE, not both")
-    settings = None
+    config = RunConfig()
     if run_dir:
         d = Path(run_dir)
         if not (d / "best.json").exists():
@@ -78,7 +80,7 @@ def load_gait(args, allow_default: bool = True):
             with RunDatabase.in_directory(d, readonly=True) as db:
                 stored = db.info().get("config")
             if stored:
-                settings = stored_settings(stored)
+                config = stored_config(stored)
         source = f"best design of {d}"
     elif params:
         x, data = load_params(params)
@@ -87,18 +89,22 @@ def load_gait(args, allow_default: bool = True):
         x, data, source = DEFAULT_GAIT.copy(), {}, "default gait"
     else:
         raise InputError("source: give either RUN_DIR or --params FILE")
+    changes = {}
     if getattr(args, "config", None):
-        settings = load_config(args.config).simulation
-    foot = args.foot or data.get("foot", "toed")
+        changes["settings"] = load_config(args.config).simulation
+    foot = getattr(args, "foot", None) or data.get("foot") or config.foot
     if foot not in FEET:
         raise InputError(f"foot: '{foot}' is not one of {', '.join(FEET)}")
-    if settings is None:
-        from ..simulation.settings import SimSettings
-
-        settings = SimSettings()
-    # The design's own space decides how its numbers are read, whatever --config says.
-    settings = replace(settings, gait=gait_space_of(data))
-    return x, foot, settings, f"{source}, {foot} foot"
+    changes["foot"] = foot
+    servo = load_servo(args)
+    if servo is not None:
+        changes["servo"] = servo
+    problem = config.problem()
+    # The design's own space decides how its numbers are read, whatever the config says.
+    space = gait_space_of(data)
+    if space != problem.space:
+        changes.update(space=space, lower=tuple(DEFAULT_BOUNDS[:, 0]), upper=tuple(DEFAULT_BOUNDS[:, 1]))
+    return x, replace(problem, **changes), f"{source}, {foot} foot"
 
 
 def servo_from_file(path):

@@ -10,7 +10,7 @@ import argparse
 import sys
 
 from ..errors import InputError
-from .common import FEET, add_gait_arguments, load_gait, load_servo, print_json
+from .common import FEET, add_gait_arguments, load_gait, print_json
 
 
 class _Parser(argparse.ArgumentParser):
@@ -44,22 +44,22 @@ def _cmd_model(args) -> int:
 
 
 def _cmd_walk(args) -> int:
-    from ..problem.problem import simulator_for
     from ..simulation import walk_metrics
 
-    x, foot, settings, source = load_gait(args)
-    metrics = walk_metrics(simulator_for(foot, settings, load_servo(args)).walk(x))
+    x, problem, source = load_gait(args)
+    metrics = walk_metrics(problem.simulator().walk(x))
     if args.json:
-        print_json({**metrics, "settings": settings.describe()})
+        print_json({**metrics, "settings": problem.describe()})
         return 0
     m = metrics
-    print(f"walk of {m['samples'] * settings.sample_s:.2f} s: {source} ({'completed' if m['completed'] else m['failure']})")
-    print(f"  physics: {settings.describe()}")
+    print(f"walk of {m['samples'] * problem.settings.sample_s:.2f} s: {source} "
+          f"({'completed' if m['completed'] else m['failure']})")
+    print(f"  physics: {problem.describe()}")
     print(f"  forward   Z_f {m['forward_mm']:8.1f} mm")
     print(f"  lateral   X_f {m['lateral_mm']:8.1f} mm")
     print(f"  yaw       R_f {m['yaw_deg']:8.2f} deg")
     print(f"  CoM height Y_f {m['com_height_mm']:7.1f} mm (standing {m['start_com_height_mm']:.1f} mm)")
-    print(f"  samples   N   {m['samples']:8d} / {settings.n_samples}")
+    print(f"  samples   N   {m['samples']:8d} / {problem.settings.n_samples}")
     print(f"  foot slip     {m['slip_mm']:8.1f} mm, twist {m['twist_deg']:.1f} deg, steps {m['steps']}")
     print(f"  servo torque  peak demand {m['torque_ratio']:.2f} x limit, saturated {m['saturated_s']:.2f} s")
     print(f"  toes          load share mean {m['toe_load_share_mean'] * 100:.1f} %, "

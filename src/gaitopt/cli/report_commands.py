@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import add_gait_arguments, load_gait, load_servo, parse_number
+from .common import add_gait_arguments, load_gait, parse_number
 
 
 def register(sub) -> None:
@@ -54,10 +54,8 @@ def _size(text: str) -> tuple[int, int]:
 
 def _design(args):
     """(Trajectory, source description) of the gait named by RUN_DIR, --params or neither (the default gait)."""
-    from ..problem.problem import simulator_for
-
-    x, foot, settings, source = load_gait(args)
-    return simulator_for(foot, settings, load_servo(args)).walk(x), source
+    x, problem, source = load_gait(args)
+    return problem.simulator().walk(x), source
 
 
 def cmd_report(args) -> int:

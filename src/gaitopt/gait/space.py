@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .functions import CYCLE_S, PARAMETER_NAMES, leg_commands
+from .functions import CYCLE_S, LEG_COMMAND_NAMES, PARAMETER_NAMES, leg_commands
 
 STABILIZERS = ("none", "gyro")
 #: Controller period of the gyro stabilizer, s (the rate at which a servo controller mixes the gyro in).
@@ -117,6 +117,20 @@ class GaitSpace:
     def leg_commands_deg(self, x: np.ndarray, t: np.ndarray, join_s: float) -> np.ndarray:
         """The feed-forward leg commands of x at times t (len(t), 10), deg (gait.LEG_COMMAND_NAMES order)."""
         return leg_commands(self.coefficients(x), t, join_s, self.cycle_s(x))
+
+    def joint_commands_deg(self, x: np.ndarray, t: np.ndarray, join_s: float, joints,
+                           fixed_deg: dict[str, float]) -> np.ndarray:
+        """Every joint's feed-forward command at times t (len(t), len(joints)), deg, in the order of `joints`.
+
+        The one map from a design to servo commands: the leg joints follow the gait functions, every
+        other joint holds its angle in `fixed_deg` (arms and head). The simulator (actuator order, then
+        radians) and the export (servo order, then KRS units) both call it.
+        """
+        legs = self.leg_commands_deg(x, np.asarray(t, dtype=float), join_s)
+        out = np.empty((len(legs), len(joints)))
+        for j, name in enumerate(joints):
+            out[:, j] = legs[:, LEG_COMMAND_NAMES.index(name)] if name in LEG_COMMAND_NAMES else fixed_deg[name]
+        return out
 
     def sole_flat(self, X: np.ndarray) -> np.ndarray:
         """Designs X (n, dim) with the ankle pitch terms set to knee - hip (the sole parallel to the pelvis)."""

@@ -62,7 +62,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, read_user_file, read_user_toml
-from ..gait.functions import JOIN_S, LEG_COMMAND_NAMES, WALK_S
+from ..gait.functions import JOIN_S, WALK_S
 from ..gait.space import PAPER_SPACE, GaitSpace
 from ..robot.mjcf import fixed_pose_deg
 from ..robot.model import robot_params
@@ -303,21 +303,13 @@ def check_period(period_s: float) -> float:
 
 def walk_joint_deg(x, t_s, foot: str = "toed", join_s: float = JOIN_S, space: GaitSpace = PAPER_SPACE) -> np.ndarray:
     """All 17 joint commands of a walk at times `t_s` (s), deg, in `servo_joint_names()` order:
-    the 10 leg commands of the gait functions, arms and head at the model's fixed pose.
+    the design's map to servo commands (`GaitSpace.joint_commands_deg`, the simulator's too).
 
     A stabilized gait's (gait.space) feedback is not in these feed-forward commands: the robot's
     own controller adds it from its gyro, with the design's gains.
     """
-    names = servo_joint_names()
-    legs = space.leg_commands_deg(space.check(x), np.asarray(t_s, dtype=float), join_s)
-    out = np.zeros((len(t_s), len(names)))
-    fixed = fixed_pose_deg(robot_params(foot))
-    for j, name in enumerate(names):
-        if name in LEG_COMMAND_NAMES:
-            out[:, j] = legs[:, LEG_COMMAND_NAMES.index(name)]
-        else:
-            out[:, j] = fixed[name]
-    return out
+    return space.joint_commands_deg(space.check(x), np.asarray(t_s, dtype=float), join_s, servo_joint_names(),
+                                    fixed_pose_deg(robot_params(foot)))
 
 
 def frames_from_deg(deg: np.ndarray, time_s: np.ndarray, robot_file: RobotFile, joints, period_s: float,

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..gait.space import PAPER_SPACE, GaitSpace
 from ..robot.model import robot_params
 from ..robot.parameters import ServoParams
 from ..simulation.metrics import walk_metrics
@@ -140,12 +141,13 @@ class FunctionProblem(Problem):
 _SIMULATORS: dict = {}
 
 
-def simulator_for(foot: str, settings: SimSettings, servo: ServoParams | None = None) -> WalkSimulator:
-    """The walk simulator of this process for (foot, settings, servo model), built on first use."""
+def simulator_for(foot: str, settings: SimSettings, servo: ServoParams | None = None,
+                  space: GaitSpace = PAPER_SPACE) -> WalkSimulator:
+    """The walk simulator of this process for (foot, settings, servo model, gait space), built on first use."""
     servo = servo or ServoParams()
-    key = (foot, settings, servo)
+    key = (foot, settings, servo, space)
     if key not in _SIMULATORS:
-        _SIMULATORS[key] = WalkSimulator(foot, settings, replace(robot_params(foot), servo=servo))
+        _SIMULATORS[key] = WalkSimulator(foot, settings, replace(robot_params(foot), servo=servo), space=space)
     return _SIMULATORS[key]
 
 
@@ -153,11 +155,16 @@ def simulator_for(foot: str, settings: SimSettings, servo: ServoParams | None = 
 class GaitProblem(Problem):
     """Eq. 10-16 on the KHR-3HV: 16 gait coefficients (deg), F = -Z_f + gamma * P.
 
-    `settings.gait` may widen the design vector (gait.space: clearance terms, the cycle, gyro gains).
+    The problem owns what a walk is: the foot, the physics (`settings`), the servo model and the
+    design space (`space`, gait.space: the paper's 16 coefficients, or widened by clearance terms,
+    the cycle and gyro gains). Every walk of its designs, in the search, `verify`, the report, the
+    video and the export, is built from it (`simulator`, `with_settings`).
     """
 
     foot: str = "toed"
     settings: SimSettings = field(default_factory=SimSettings)
+    #: What a design vector expresses (gait.space).
+    space: GaitSpace = field(default_factory=lambda: PAPER_SPACE)
     lower: tuple = tuple(float(v) for v in DEFAULT_BOUNDS[:, 0])
     upper: tuple = tuple(float(v) for v in DEFAULT_BOUNDS[:, 1])
     gamma: float = GAMMA
@@ -168,8 +175,10 @@ class GaitProblem(Problem):
     responses: tuple = GAIT_RESPONSES
 
     def __post_init__(self):
-        # A widened gait space (settings.gait) with the paper's 16 bounds: its extras take their defaults.
-        space = self.settings.gait
+        if isinstance(self.space, dict):  # a stored run's space
+            object.__setattr__(self, "space", GaitSpace(**self.space))
+        # A widened gait space with the paper's 16 bounds: its extras take their defaults.
+        space = self.space
         if len(self.lower) == len(DEFAULT_BOUNDS) < space.dim:
             extra = space.extra_bounds()
             object.__setattr__(self, "lower", tuple(self.lower) + tuple(float(v) for v in extra[:, 0]))
@@ -183,8 +192,8 @@ class GaitProblem(Problem):
 
     @property
     def names(self) -> tuple[str, ...]:
-        """The design variables (settings.gait.names)."""
-        return self.settings.gait.names
+        """The design variables (space.names)."""
+        return self.space.names
 
     def prior_designs(self, X: np.ndarray) -> np.ndarray:
         """Sole-flat versions of designs X: ankle pitch coefficients = knee - hip (clipped to the bounds).
@@ -192,11 +201,24 @@ class GaitProblem(Problem):
         With the sole parallel to the pelvis far more gaits stay upright (DESIGN.md section 7),
         while the search itself keeps every design variable free.
         """
-        return np.clip(self.settings.gait.sole_flat(X), self.lower, self.upper)
+        return np.clip(self.space.sole_flat(X), self.lower, self.upper)
 
     def simulator(self) -> WalkSimulator:
-        """This process's simulator for the problem's foot and settings."""
-        return simulator_for(self.foot, self.settings, self.servo)
+        """This process's simulator for the problem's foot, settings, servo model and design space."""
+        return simulator_for(self.foot, self.settings, self.servo, self.space)
+
+    def single_walk(self) -> "GaitProblem":
+        """This problem scored on one walk at a time (a robust problem's per-walk constraints)."""
+        return GaitProblem(**{f.name: getattr(self, f.name) for f in dataclasses.fields(GaitProblem)})
+
+    def with_settings(self, settings: SimSettings) -> "GaitProblem":
+        """The same problem (foot, servo, space, constraints) walked under other physics."""
+        return replace(self, settings=settings)
+
+    def describe(self) -> str:
+        """One line naming the physics and, when widened, the design space."""
+        text = self.settings.describe()
+        return text if self.space.is_paper else f"{text}; gait space {self.space.describe()}"
 
     def penalty(self, metrics: dict) -> float:
         """P of Eq. 15 (fixed signs) from a walk's metrics; Y_min from the walk's own standing CoM."""
@@ -248,6 +270,7 @@ class GaitProblem(Problem):
 
     def key(self) -> dict:
         return {"kind": "gait", "foot": self.foot, "settings": dataclasses.asdict(self.settings),
+                "space": dataclasses.asdict(self.space),
                 "lower": list(self.lower), "upper": list(self.upper), "gamma": self.gamma,
                 "max_slip_mm": self.max_slip_mm, "servo": dataclasses.asdict(self.servo)}
 

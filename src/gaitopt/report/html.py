@@ -23,8 +23,8 @@ import numpy as np
 from ..version import __version__
 from ..errors import InputError
 from ..jsonable import dumps
-from ..config import design_bounds, stored_settings
-from ..simulation import WalkSimulator, walk_metrics
+from ..config import design_bounds, stored_config
+from ..simulation import walk_metrics
 from . import figures as figs
 from .replay import REPLAY_HTML, REPLAY_JS, replay_data, replay_json
 from .runs import find_runs
@@ -173,9 +173,9 @@ def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_W
     except OSError as exc:
         raise InputError(f"run_dir: cannot create '{out}': {exc.strerror}") from None
     timings: dict = {}
-    settings = stored_settings(run.config)
+    problem = stored_config(run.config).problem()  # the run's own robot: foot, servo model, physics, space
     tick = time.perf_counter()
-    rec = WalkSimulator(run.foot, settings).walk(row.x)
+    rec = problem.simulator().walk(row.x)
     timings["re-simulation (one walk, every step recorded), s"] = time.perf_counter() - tick
     warnings = []
     replayed = walk_metrics(rec)
@@ -216,7 +216,7 @@ def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_W
     timings["whole report, s"] = time.perf_counter() - started
     facts = {
         "run_dir": str(root), "best_run": str(run.directory), "method": run.method, "foot": run.foot,
-        "x_deg": [float(v) for v in row.x], "names": list(settings.gait.names), "objective": row.objective,
+        "x_deg": [float(v) for v in row.x], "names": list(problem.space.names), "objective": row.objective,
         "feasible": row.feasible, "metrics": {k: v for k, v in metrics.items() if isinstance(v, (int, float, str, bool))},
         "paper": {k: p for k, _, _, p, _, _ in TABLE}, "figures": {k: {f: p.name for f, p in v.items()}
                                                                   for k, v in figure_paths.items()},
@@ -302,7 +302,7 @@ def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay
                      f"Files: {_e(paths['png'].name)}, {_e(paths['svg'].name)}.</figcaption></figure>")
 
     parts.append("<h2>Design vector (Eq. 10), deg</h2>")
-    space = stored_settings(cfg).gait
+    space = stored_config(cfg).gait
     x = np.asarray(row.x, dtype=float)
     parts.append(_design_table(x, _bounds(cfg, space), space))
     sine2 = " + e sin(2wt) (knee and ankle)" if space.clearance else ""

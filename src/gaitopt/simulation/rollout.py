@@ -37,7 +37,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
-from ..gait.space import STABILIZER_PERIOD_S
+from ..gait.space import PAPER_SPACE, STABILIZER_PERIOD_S, GaitSpace
 from ..robot import load_model, robot_params
 from ..robot.mjcf import fixed_pose_deg
 from ..robot.parameters import RobotParams
@@ -66,8 +66,10 @@ class WalkSimulator:
     """Builds the model once and simulates walks of design vectors (Eq. 10, deg) or command sequences."""
 
     def __init__(self, foot: str = "toed", settings: SimSettings | None = None, params: RobotParams | None = None,
-                 stop_on_fall: bool = True):
+                 stop_on_fall: bool = True, space: GaitSpace = PAPER_SPACE):
         self.foot = foot
+        #: What a design vector expresses (gait.space): the paper's 16 open-loop coefficients by default.
+        self.space = space
         #: Whether a walk that has fallen stops there (False: every walk runs all its steps, for benchmarks).
         self.stop_on_fall = stop_on_fall
         self.settings = settings or SimSettings()
@@ -76,9 +78,11 @@ class WalkSimulator:
         apply_settings(self.model, self.settings)
         self.index = ModelIndex.of(self.model)
         self._home_key = int(self.model.key("home").id)
+        self._fixed_deg = fixed_pose_deg(self.params)
         self._fixed_ctrl = np.zeros(self.model.nu)
-        for joint, angle in fixed_pose_deg(self.params).items():
+        for joint, angle in self._fixed_deg.items():
             self._fixed_ctrl[self.model.actuator(joint).id] = math.radians(angle)
+        self._actuator_names = tuple(self.model.actuator(a).name for a in range(self.model.nu))
         self._nominal = {name: getattr(self.model, name).copy() for name in _MODEL_FIELDS}
         self._nominal["sole_geoms"] = (self.model.geom_priority > 0) | (np.arange(self.model.ngeom) == self.model.geom("floor").id)
         data = mujoco.MjData(self.model)
@@ -124,14 +128,15 @@ class WalkSimulator:
         period = self.settings.command_period_s
         if period > 0.0:
             t = (np.floor(t / period + 1e-9) + 0.5) * period
-        ctrl = self.hold_controls(self.settings.gait.leg_commands_deg(np.asarray(x, dtype=float), t, self.settings.join_s))
-        return self._clip(ctrl)
+        deg = self.space.joint_commands_deg(np.asarray(x, dtype=float), t, self.settings.join_s, self._actuator_names,
+                                            self._fixed_deg)
+        return self._clip(np.radians(deg))
 
     def _clip(self, ctrl: np.ndarray) -> np.ndarray:
         return np.clip(ctrl, self.model.actuator_ctrlrange[:, 0], self.model.actuator_ctrlrange[:, 1])
 
     def walk(self, x: np.ndarray, perturbation: Perturbation | None = None) -> Trajectory:
-        """Simulate one walk of design vector x (Eq. 10's 16 numbers, deg, widened by `settings.gait`)."""
+        """Simulate one walk of design vector x (Eq. 10's 16 numbers, deg, widened by `space`)."""
         return self.walk_batch([x], perturbations=[perturbation])[0]
 
     def walk_batch(self, xs, nthread: int = 0, perturbations=None) -> list[Trajectory]:
@@ -139,7 +144,7 @@ class WalkSimulator:
         xs = [np.asarray(x, dtype=float) for x in xs]
         perturbations = [p or NOMINAL for p in (perturbations or [None] * len(xs))]
         ctrls = []
-        space = self.settings.gait
+        space = self.space
         for x, p in zip(xs, perturbations):
             x = space.check(x)
             if p.design_noise_deg:  # the servo-angle error of the 16 coefficients of Eq. 10
@@ -228,7 +233,7 @@ class WalkSimulator:
 
     def _gyro_gains(self, xs, ok) -> np.ndarray | None:
         """(n, 4) stabilizer gains of the walks, s (zeros for a walk without a design); None: open loop."""
-        space = self.settings.gait
+        space = self.space
         if space.stabilizer != "gyro" or xs is None or not any(len(x) == space.dim for x in xs):
             return None
         return np.array([space.gyro_gains_s(x) if good and len(x) == space.dim else np.zeros(4)

@@ -36,12 +36,11 @@ divide 0.02 s.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import mujoco
 
 from ..gait.functions import JOIN_S, WALK_S
-from ..gait.space import PAPER_SPACE, GaitSpace
 
 #: Sampling period of the walk record, s (paper: one step = 0.02 s).
 SAMPLE_S = 0.02
@@ -98,9 +97,6 @@ class SimSettings:
     command_period_s: float = 0.0
     #: Joining window of the gait schedule, s (see gait.functions).
     join_s: float = JOIN_S
-    #: What a design vector expresses and whether a stabilizer closes the loop (gait.space; table
-    #: `[simulation.gait]`): the paper's 16 open-loop coefficients by default.
-    gait: GaitSpace = field(default_factory=lambda: PAPER_SPACE)
     duration_s: float = WALK_S
     sample_s: float = SAMPLE_S
 
@@ -126,8 +122,6 @@ class SimSettings:
         # Tuples from TOML arrive as lists: keep the dataclass hashable.
         object.__setattr__(self, "solref", tuple(float(v) for v in self.solref))
         object.__setattr__(self, "solimp", tuple(float(v) for v in self.solimp))
-        if isinstance(self.gait, dict):  # a stored run's settings
-            object.__setattr__(self, "gait", GaitSpace(**self.gait))
 
     @property
     def steps_per_sample(self) -> int:
@@ -160,9 +154,8 @@ class SimSettings:
 
     def describe(self) -> str:
         """One line naming the physics, for reports and every printed gait."""
-        text = (f"{self.integrator} {self.timestep_s * 1e3:g} ms, {self.cone} cone, impratio {self.impratio:g}, "
+        return (f"{self.integrator} {self.timestep_s * 1e3:g} ms, {self.cone} cone, impratio {self.impratio:g}, "
                 f"{self.solver} tol {self.tolerance:g}, friction {self.floor_friction:g}, condim {self.condim}")
-        return text if self.gait.is_paper else f"{text}; gait space {self.gait.describe()}"
 
 
 def apply_settings(model: mujoco.MjModel, s: SimSettings) -> None:
