@@ -2,19 +2,28 @@
 
     gaitopt export RUN_DIR | --params FILE [--foot toed|flat] [--robot FILE] [--period-ms 20]
                    [--sample middle|start] [--format csv|json] -o FILE
-    gaitopt play FILE --port DEV | --port BUS=DEV ... [--dry-run] [--speed S] [--log LOG.csv]
+    gaitopt play FILE --port DEV | --port BUS=DEV ... [--dry-run] [--robot FILE] [--max-step-deg D]
+                 [--speed S] [--log LOG.csv]
     gaitopt sysid LOG.csv --load-inertia KGM2 [--joint NAME] [-o servo.toml]
     gaitopt sysid --make-test JOINT [--period-ms 5] -o test.csv
 
 Bad input is one line on stderr and exit status 2 (an InputError naming the field and the
 allowed range); a playback that stops early (Ctrl-C, a servo that does not answer) says where
 it stopped and exits 1 (130 after Ctrl-C).
+
+Export and play check frames against one table of limits (`krs.limit_table` of the robot file):
+export refuses to write, and play (dry run or not) to send, a frame outside a joint's limits
+(after the robot file's trim and direction) or a step faster than the servo can move
+(`krs.SPEED_MARGIN` x its no-load speed); play checks the whole file before it opens a port.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from ..errors import InputError
 from .common import FEET, parse_number
@@ -39,6 +48,11 @@ def register(sub) -> None:
     p.add_argument("--port", action="append", metavar="[BUS=]DEV",
                    help="serial device or pyserial URL; once per bus as BUS=DEV when IDs repeat across buses")
     p.add_argument("--dry-run", action="store_true", help="print what would be sent; open no port")
+    p.add_argument("--robot", metavar="FILE",
+                   help="robot file read over the packaged KHR-3HV one: the IDs, trims and joint limits checked")
+    p.add_argument("--max-step-deg", default=None, metavar="DEG",
+                   help="allow steps of up to DEG between frames instead of the servo's speed limit (0.1..45; "
+                        "for a servo step test from `gaitopt sysid --make-test`); joint limits still apply")
     p.add_argument("--speed", default="1", help="playback speed, 0.05..1 (1 = real time)")
     p.add_argument("--ramp-speed", default="30", metavar="DEG_S",
                    help="speed of the ramp from the robot's pose to frame 0, deg/s (1..200, default 30)")
@@ -97,6 +111,8 @@ def cmd_export(args) -> int:
     robot = krs.load_robot(args.robot)
     space = gait_space_of(data)
     frames = krs.walk_frames(x, robot, period_s=period_s, foot=foot, sample=args.sample, space=space)
+    limits = krs.limit_table(robot)
+    limits.check(frames)  # what `gaitopt play` will check: refuse here rather than write it
     out = krs.write_frames(args.output, frames, args.format)
     gains = space.gyro_gains_s(x)
     if gains is not None:
@@ -104,7 +120,7 @@ def cmd_export(args) -> int:
         print("gaitopt: warning: the frames are the gait's feed-forward commands; its gyro feedback ("
               + ", ".join(f"{n} = {g:.4f}" for n, g in zip(names, gains))
               + ") must be set in the robot's own gyro mixing", file=sys.stderr)
-    for line in krs.speed_warnings(frames):
+    for line in krs.speed_warnings(frames, limits):
         print(f"gaitopt: warning: {line}", file=sys.stderr)
     print(f"wrote {out}: {frames.n_frames} frames every {period_s * 1e3:g} ms (0..{frames.time_s[-1]:.2f} s), "
           f"{len(frames.servos)} servos of {robot.name} on bus {', '.join(robot.buses)}, "
@@ -123,8 +139,11 @@ def cmd_play(args) -> int:
     frames = krs.read_frames(args.frames)
     speed = player.check_speed(parse_number("speed", args.speed, float, *player.SPEED_RANGE))
     ramp_speed = parse_number("ramp-speed", args.ramp_speed, float, 1, 200, " deg/s")
+    max_step = parse_number("max-step-deg", args.max_step_deg, float, *krs.MAX_STEP_RANGE_DEG, " deg")
+    # Before any port is opened: the whole file against the robot file's limits and the servo's speed.
+    limits = player.check_safe(frames, krs.limit_table(krs.load_robot(args.robot), max_step_deg=max_step))
     if args.dry_run:
-        player.dry_run(frames, speed=speed, ramp_speed_deg_s=ramp_speed)
+        player.dry_run(frames, speed=speed, ramp_speed_deg_s=ramp_speed, limits=limits)
         return 0
     baud = parse_number("baud", args.baud, int)
     if baud not in ics.ICS_BAUDRATES:
@@ -148,7 +167,7 @@ def cmd_play(args) -> int:
             except OSError as exc:
                 raise InputError(f"log: cannot write '{args.log}': {exc.strerror}") from None
         try:
-            report = player.play(frames, buses, speed=speed, ramp_speed_deg_s=ramp_speed, log=log)
+            report = player.play(frames, buses, speed=speed, ramp_speed_deg_s=ramp_speed, log=log, limits=limits)
         except player.PlaybackStopped as stop:
             print(f"gaitopt: stopped: {stop}", file=sys.stderr)
             return 130 if stop.interrupted else 1
@@ -182,9 +201,11 @@ def cmd_sysid(args) -> int:
         frames = krs.frames_from_deg(cmd[:, None], t, robot, [servo.joint], period_s, robot=robot.name,
                                      sample="test signal")
         out = krs.write_frames(args.output, frames)
+        step = float(np.abs(np.diff(frames.deg[:, 0])).max())  # the test's largest step, joint deg
         print(f"wrote {out}: the test signal for {servo.label}, {frames.n_frames} frames every "
-              f"{period_s * 1e3:g} ms ({t[-1]:.1f} s) about {centre:g} deg; play it with "
-              f"`gaitopt play {out} --port {servo.bus}=DEV --log LOG.csv`")
+              f"{period_s * 1e3:g} ms ({t[-1]:.1f} s) about {centre:g} deg; its steps (up to {step:.1f} deg in one "
+              f"frame) outrun the servo on purpose, so play it with `gaitopt play {out} --port {servo.bus}=DEV "
+              f"--max-step-deg {math.ceil(step - 1e-9)} --log LOG.csv`")
         return 0
     if not args.log:
         raise InputError("log: give LOG.csv (time_s, commanded_deg, measured_deg), or --make-test JOINT")

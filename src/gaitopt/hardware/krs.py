@@ -339,20 +339,10 @@ def walk_frames(x, robot: RobotFile | None = None, period_s: float = DEFAULT_PER
 
 
 def check_limits(frames: Frames, servos: list[ServoMap]) -> None:
-    """InputError naming the servo and the frame of the first position outside its limits."""
-    for j, s in enumerate(servos):
-        deg = frames.deg[:, j]
-        bad = np.flatnonzero((deg < s.min_deg - 1e-9) | (deg > s.max_deg + 1e-9))
-        if len(bad):
-            k = int(bad[0])
-            raise InputError(f"frame {k} (t = {frames.time_s[k]:.3f} s): {s.label} at {deg[k]:.2f} deg is outside "
-                             f"its limits {s.min_deg:g}..{s.max_deg:g} deg")
-        units = frames.units[:, j]
-        bad = np.flatnonzero((units < KRS_MIN_UNITS) | (units > KRS_MAX_UNITS))
-        if len(bad):
-            k = int(bad[0])
-            raise InputError(f"frame {k} (t = {frames.time_s[k]:.3f} s): {s.label} at {units[k]} units is outside "
-                             f"the servo's range {KRS_MIN_UNITS}..{KRS_MAX_UNITS} (check its trim and direction)")
+    """InputError naming the servo and the frame of the first position outside its limits (the joint
+    degrees against the robot file's limits, then the units against the servo's range): the export's
+    check, through the same `LimitTable` that `gaitopt play` checks a frames file against."""
+    limit_table(servos).check_degrees(frames)
 
 
 def check_frames(frames: Frames) -> None:
@@ -382,23 +372,181 @@ def check_frames(frames: Frames) -> None:
                          f"(frames must be every {frames.period_s * 1e3:g} ms from 0)")
 
 
-def speed_warnings(frames: Frames) -> list[str]:
+def speed_warnings(frames: Frames, limits: "LimitTable | None" = None) -> list[str]:
     """One line per servo whose frames ask for more than the servo's no-load speed (428 deg/s):
-    not an error (the servo then moves at full speed and lags, as the simulated one does when its
-    torque saturates), but worth knowing before a gait goes to the robot."""
+    not an error up to `LimitTable.speed_margin` times that (the servo then moves at full speed and
+    lags, as the simulated one does when its torque saturates), but worth knowing before a gait goes
+    to the robot. Above the margin `LimitTable.check` refuses the frames."""
     if frames.n_frames < 2:
         return []
     speed = np.abs(np.diff(frames.deg, axis=0)) / frames.period_s
     out = []
     for j in range(len(frames.servos)):
-        over = np.flatnonzero(speed[:, j] > MAX_SERVO_SPEED_DEG_S)
+        top = MAX_SERVO_SPEED_DEG_S if limits is None else limits.limit(frames.servos[j][0]).max_speed_deg_s
+        over = np.flatnonzero(speed[:, j] > top)
         if len(over):
             first, last = int(over[0]) + 1, int(over[-1]) + 1
             out.append(f"{frames.label(j)} is asked for up to {speed[:, j].max():.0f} deg/s, more than the servo's "
-                       f"no-load {MAX_SERVO_SPEED_DEG_S:.0f} deg/s, in {len(over)} frame(s) between frame {first} "
+                       f"no-load {top:.0f} deg/s, in {len(over)} frame(s) between frame {first} "
                        f"(t = {frames.time_s[first]:.3f} s) and {last} (t = {frames.time_s[last]:.3f} s): "
                        "the servo will lag there")
     return out
+
+
+# ---------------------------------------------------------------- the table of limits
+
+#: How much faster than the servo's no-load speed a step between two frames may ask it to move
+#: before `LimitTable.check` refuses the frames (x no-load speed). At 2 the servo, moving at full
+#: speed, ends a frame at most one frame's travel (8.6 deg at 20 ms) behind its command and catches
+#: up while the command slows: the joining windows of the paper's gait ask the knee for up to 1.2x
+#: (the default gait, 520 deg/s), designs anywhere inside the default bounds for up to about 2.1x.
+#: A jump the servo needs several frames for (a hand edit, a wrong column) is refused.
+SPEED_MARGIN = 2.0
+#: Allowed `max_step_deg` overrides, deg per frame (a servo step test: `gaitopt sysid --make-test`).
+MAX_STEP_RANGE_DEG = (0.1, 45.0)
+
+
+@dataclass(frozen=True)
+class ServoLimit:
+    """What one servo may be sent: joint limits (joint deg) and the KRS units they map to through the
+    robot file's direction and trim (cut to the servo's 3500..11500), and its no-load speed (deg/s:
+    servo and joint turn at the same rate)."""
+
+    joint: str
+    bus: str
+    id: int
+    min_deg: float
+    max_deg: float
+    min_units: int
+    max_units: int
+    max_speed_deg_s: float
+    #: The servo's map (direction, trim) the unit limits come from.
+    servo: ServoMap
+
+    @property
+    def label(self) -> str:
+        return self.servo.label
+
+
+@dataclass(frozen=True)
+class LimitTable:
+    """The one table of servo limits: `gaitopt export` checks the frames it writes against it, and
+    `gaitopt play` every frames file before the first byte goes out (see `check`)."""
+
+    servos: tuple[ServoLimit, ...]
+    #: Refuse steps faster than speed_margin x the servo's no-load speed.
+    speed_margin: float = SPEED_MARGIN
+    #: When set: the largest step between two frames, deg, any servo may take instead (a step test).
+    max_step_deg: float | None = None
+    #: Where the limits come from (the robot file).
+    source: str = ""
+
+    def limit(self, joint: str) -> ServoLimit:
+        for s in self.servos:
+            if s.joint == joint:
+                return s
+        raise InputError(f"frames: joint '{joint}' is not a servo of the robot file "
+                         f"({', '.join(s.joint for s in self.servos)})")
+
+    def step_limit_deg(self, joint: str, period_s: float) -> float:
+        """The largest step between two frames `period_s` apart that `joint`'s servo may be sent, deg."""
+        if self.max_step_deg is not None:
+            return self.max_step_deg
+        return self.speed_margin * self.limit(joint).max_speed_deg_s * period_s
+
+    def _columns(self, frames: Frames) -> list[ServoLimit]:
+        """The limit of every column of the frames, refusing a column whose bus or ID is not the
+        robot file's for its joint (its commands would reach another servo)."""
+        out = []
+        for joint, bus, sid in frames.servos:
+            s = self.limit(joint)
+            if (bus, sid) != (s.bus, s.id):
+                raise InputError(f"frames: {joint} is on bus {bus}, ID {sid} in the file but on bus {s.bus}, "
+                                 f"ID {s.id} in the robot file ({self.source or 'robot file'}): the commands would "
+                                 "reach another servo")
+            out.append(s)
+        return out
+
+    def check_degrees(self, frames: Frames) -> None:
+        """Export's check of the joint degrees it converts: first servo (in column order) with a frame
+        outside its joint limits, or whose units fall outside the servo's range."""
+        for j, s in enumerate(self._columns(frames)):
+            deg = frames.deg[:, j]
+            bad = np.flatnonzero((deg < s.min_deg - 1e-9) | (deg > s.max_deg + 1e-9))
+            if len(bad):
+                k = int(bad[0])
+                raise InputError(f"frame {k} (t = {frames.time_s[k]:.3f} s): {s.label} at {deg[k]:.2f} deg is "
+                                 f"outside its limits {s.min_deg:g}..{s.max_deg:g} deg")
+            units = frames.units[:, j]
+            bad = np.flatnonzero((units < KRS_MIN_UNITS) | (units > KRS_MAX_UNITS))
+            if len(bad):
+                k = int(bad[0])
+                raise InputError(f"frame {k} (t = {frames.time_s[k]:.3f} s): {s.label} at {units[k]} units is "
+                                 f"outside the servo's range {KRS_MIN_UNITS}..{KRS_MAX_UNITS} (check its trim and "
+                                 "direction)")
+
+    def check(self, frames: Frames) -> None:
+        """Everything a frames file must pass before anything is sent, as one-line InputErrors naming
+        the servo and the frame: every column is a servo of the robot file on its own bus and ID;
+        every position (the units sent) inside the joint's limits after the file's trim and
+        direction; every step between two frames no faster than `step_limit_deg` allows."""
+        check_frames(frames)
+        columns = self._columns(frames)
+        lo = np.array([s.min_units for s in columns])
+        hi = np.array([s.max_units for s in columns])
+        outside = (frames.units < lo) | (frames.units > hi)
+        if outside.any():
+            k, j = map(int, np.argwhere(outside)[0])  # the earliest frame, then column order
+            s, u = columns[j], int(frames.units[k, j])
+            more = int(outside.sum()) - 1
+            raise InputError(f"frame {k} (t = {frames.time_s[k]:.3f} s): {s.label} at {u} units "
+                             f"({float(s.servo.joint_deg(u)):.1f} deg) is outside its limits {s.min_deg:g}..{s.max_deg:g} "
+                             f"deg ({s.min_units}..{s.max_units} units with trim {s.servo.trim_deg:g} deg, direction "
+                             f"{s.servo.direction:+d})" + (f"; {more} more position(s) outside" if more else "")
+                             + "; nothing was sent")
+        if frames.n_frames < 2:
+            return
+        step = np.abs(np.diff(frames.units.astype(float), axis=0)) / UNITS_PER_DEG
+        allowed = np.array([self.step_limit_deg(s.joint, frames.period_s) for s in columns])
+        # One unit of slack: two positions each rounded to whole units can be a unit further apart.
+        fast = step > allowed + 1.0 / UNITS_PER_DEG + 1e-9
+        if fast.any():
+            i, j = map(int, np.argwhere(fast)[0])
+            k, s = i + 1, columns[j]
+            why = (f"more than the {allowed[j]:.1f} deg per frame allowed (max step)" if self.max_step_deg is not None
+                   else f"{step[i, j] / frames.period_s:.0f} deg/s, more than {self.speed_margin:g} x the servo's "
+                        f"no-load {s.max_speed_deg_s:.0f} deg/s (at most {allowed[j]:.1f} deg per "
+                        f"{frames.period_s * 1e3:g} ms frame)")
+            raise InputError(f"frame {k} (t = {frames.time_s[k]:.3f} s): {s.label} steps {step[i, j]:.1f} deg "
+                             f"({int(frames.units[k - 1, j])} -> {int(frames.units[k, j])} units) from frame {k - 1} "
+                             f"in {frames.period_s * 1e3:g} ms: {why}; nothing was sent")
+
+
+def limit_table(robot: "RobotFile | list[ServoMap] | tuple[ServoMap, ...]", servo=None,
+                speed_margin: float = SPEED_MARGIN, max_step_deg: float | None = None) -> LimitTable:
+    """The table of limits of a robot file's servos (or of a list of servo maps): joint limits, the
+    KRS units they give through each servo's direction and trim, and the servo's no-load speed
+    (`servo`: a `gaitopt.robot.parameters.ServoParams`, default the KRS-2552RHV datasheet's)."""
+    from ..robot.parameters import ServoParams
+
+    servo = servo or ServoParams()
+    speed = math.degrees(servo.speed_limit_rad_s)
+    if not (math.isfinite(speed_margin) and 1.0 <= speed_margin <= 10.0):
+        raise InputError(f"speed_margin: {speed_margin} is outside the allowed range 1..10 (x no-load speed)")
+    if max_step_deg is not None:
+        lo, hi = MAX_STEP_RANGE_DEG
+        if not (isinstance(max_step_deg, (int, float)) and math.isfinite(max_step_deg) and lo <= max_step_deg <= hi):
+            raise InputError(f"max-step-deg: {max_step_deg} is outside the allowed range {lo:g}..{hi:g} deg")
+        max_step_deg = float(max_step_deg)
+    maps = robot.servos if isinstance(robot, RobotFile) else tuple(robot)
+    rows = []
+    for m in maps:
+        ends = m.units(np.array([m.min_deg, m.max_deg]))
+        rows.append(ServoLimit(joint=m.joint, bus=m.bus, id=m.id, min_deg=m.min_deg, max_deg=m.max_deg,
+                               min_units=max(int(ends.min()), KRS_MIN_UNITS), max_units=min(int(ends.max()), KRS_MAX_UNITS),
+                               max_speed_deg_s=speed, servo=m))
+    return LimitTable(servos=tuple(rows), speed_margin=float(speed_margin), max_step_deg=max_step_deg,
+                      source=robot.source if isinstance(robot, RobotFile) else "")
 
 
 # ---------------------------------------------------------------- files

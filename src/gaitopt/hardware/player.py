@@ -19,6 +19,14 @@ What `play` does, in order:
 
 `dry_run` prints what would be sent, frame by frame, without opening any port.
 
+Before either sends or prints a frame, the frames are checked against the robot file's table of
+limits (`krs.LimitTable.check`, the table `gaitopt export` checks against too): every column a
+servo of the robot file on its own bus and ID, every position inside the joint's limits after
+the file's trim and direction, and every step between two frames no faster than the servo can
+move (its no-load speed times `krs.SPEED_MARGIN`, at the file's own frame period whatever the
+playback speed). A file that fails is refused whole with a one-line InputError naming the servo
+and the frame; nothing is sent.
+
 Timing: frames are paced by `clock` and `sleep` (time.monotonic and time.sleep; tests pass
 their own). A frame that starts a whole period after it was due counts as late; the report
 gives the number of late frames and the longest time one frame took on the line, since 17
@@ -42,7 +50,7 @@ import numpy as np
 
 from ..errors import InputError
 from .ics import FREE_POSITION, ICSError, ServoBus, encode_position
-from .krs import KRS_MAX_UNITS, KRS_MIN_UNITS, UNITS_PER_DEG, Frames, units_to_deg
+from .krs import KRS_MAX_UNITS, KRS_MIN_UNITS, UNITS_PER_DEG, Frames, LimitTable, limit_table, load_robot, units_to_deg
 
 #: Ramp speed from the robot's pose to frame 0, deg/s (wall clock).
 DEFAULT_RAMP_SPEED_DEG_S = 30.0
@@ -215,10 +223,20 @@ def _where(phase: str, k: int, frames: Frames) -> str:
     return f"ramp step {k} (on the way to frame 0)" if phase == "ramp" else "reading the pose"
 
 
+def check_safe(frames: Frames, limits: LimitTable | None = None) -> LimitTable:
+    """Refuse frames that could harm the robot (see the module docstring); `limits` default: the
+    packaged KHR-3HV robot file's table. Returns the table checked against."""
+    limits = limits if limits is not None else limit_table(load_robot())
+    limits.check(frames)
+    return limits
+
+
 def play(frames: Frames, buses: dict[str, ServoBus], speed: float = 1.0,
          ramp_speed_deg_s: float = DEFAULT_RAMP_SPEED_DEG_S, log=None, clock=time.monotonic,
-         sleep=time.sleep) -> PlayReport:
-    """Play frames on the servos of `buses` ({bus name: ServoBus}); see the module docstring."""
+         sleep=time.sleep, limits: LimitTable | None = None) -> PlayReport:
+    """Play frames on the servos of `buses` ({bus name: ServoBus}), after `check_safe(frames, limits)`;
+    see the module docstring."""
+    check_safe(frames, limits)
     speed = check_speed(speed)
     missing = sorted({bus for _, bus, _ in frames.servos} - set(buses))
     if missing:
@@ -250,9 +268,19 @@ def play(frames: Frames, buses: dict[str, ServoBus], speed: float = 1.0,
     return p.report
 
 
+def _step_words(limits: LimitTable, frames: Frames) -> str:
+    if limits.max_step_deg is not None:
+        return f"steps of at most {limits.max_step_deg:g} deg per frame (max step)"
+    top = max(s.max_speed_deg_s for s in limits.servos)
+    return (f"steps within {limits.speed_margin:g} x the servo's no-load {top:.0f} deg/s "
+            f"({limits.speed_margin * top * frames.period_s:.1f} deg per {frames.period_s * 1e3:g} ms frame)")
+
+
 def dry_run(frames: Frames, speed: float = 1.0, ramp_speed_deg_s: float = DEFAULT_RAMP_SPEED_DEG_S,
-            out=None) -> int:
-    """Print what `play` would send, without any port; returns the number of lines printed."""
+            out=None, limits: LimitTable | None = None) -> int:
+    """Print what `play` would send, without any port, after the same `check_safe(frames, limits)`;
+    returns the number of lines printed."""
+    limits = check_safe(frames, limits)
     out = out or sys.stdout
     speed = check_speed(speed)
     interval = frames.period_s / speed
@@ -261,7 +289,8 @@ def dry_run(frames: Frames, speed: float = 1.0, ramp_speed_deg_s: float = DEFAUL
     example = encode_position(sid, int(frames.units[0, 0]))
     lines = [
         f"dry run: {frames.n_frames} frames of {len(frames.servos)} servos on bus {', '.join(buses)}, one every "
-        f"{interval * 1e3:g} ms ({frames.n_frames * interval:.2f} s at speed {speed:g}); ICS 3.5, 115200 8E1",
+        f"{interval * 1e3:g} ms ({frames.n_frames * interval:.2f} s at speed {speed:g}); ICS 3.5, 115200 8E1; "
+        f"checked: within the joint limits of {limits.source or 'the robot file'}, " + _step_words(limits, frames),
         f"each command is 3 bytes 0x80|id, pos>>7, pos&0x7f; e.g. {joint} (bus {bus}, ID {sid}) to "
         f"{frames.units[0, 0]}: {' '.join(f'{b:02x}' for b in example)}; each reply is read and checked",
         f"first: read every servo with the free command (target 0) and hold it there, then ramp to frame 0 at "
