@@ -29,6 +29,12 @@ def _cmd_model(args) -> int:
         paths = write_mjcf(args.write_mjcf, args.foot)
         if not args.json:
             print("wrote " + ", ".join(str(p) for p in paths))
+    if args.write_urdf:
+        from ..robot.urdf import write_urdf
+
+        path = write_urdf(args.write_urdf, args.foot)
+        if not args.json:
+            print(f"wrote {path}")
     if args.json:
         print_json(facts.as_dict())
         return 0
@@ -76,6 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--foot", choices=FEET, default="toed")
     p.add_argument("--json", action="store_true", help="one JSON object")
     p.add_argument("--write-mjcf", metavar="DIR", help="also write the robot and scene MJCF files into DIR")
+    p.add_argument("--write-urdf", metavar="DIR", help="also write the robot's URDF (trunk and sole frames) into DIR")
     p.set_defaults(func=_cmd_model)
 
     p = sub.add_parser("walk", help="simulate one 4.8 s walk and print its metrics")
@@ -95,6 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
     from . import hardware_commands
 
     hardware_commands.register(sub)
+    from . import zmp_commands  # the ZMP walk (issue 22); placo is checked when the command runs
+
+    zmp_commands.register(sub)
     return parser
 
 
