@@ -1,4 +1,4 @@
-"""Sub-commands `report`, `video` and `view`: what a researcher looks at after a run."""
+"""Sub-commands `report`, `video`, `view` and `log`: what a researcher looks at after a run."""
 
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ from .common import add_gait_arguments, load_gait, parse_number
 
 
 def register(sub) -> None:
-    """Add the report, video and view sub-commands to the `gaitopt` parser."""
+    """Add the report, video, view and log sub-commands to the `gaitopt` parser."""
+    from ..report.recording import DEFAULT_FRAME_HZ, FRAME_HZ_RANGE
     from ..report.video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_VIEW, DEFAULT_WIDTH, VIEWS
 
     size = f"{DEFAULT_WIDTH}x{DEFAULT_HEIGHT}"
@@ -39,6 +40,16 @@ def register(sub) -> None:
     p.add_argument("--duration", default=None, metavar="SECONDS", help="close the viewer after SECONDS (default: never)")
     p.add_argument("--speed", default="1", help="playback speed, 1 = real time")
     p.set_defaults(func=cmd_view)
+
+    p = sub.add_parser("log", help="write the walk as a Rerun recording (.rrd): bodies and geoms, CoM, contact "
+                                   "forces, CoP and support polygon, joint commands against measured angles")
+    add_gait_arguments(p)
+    p.add_argument("-o", "--output", default="walk.rrd", metavar="FILE.rrd", help="recording to write (default walk.rrd)")
+    lo, hi = FRAME_HZ_RANGE
+    p.add_argument("--fps", default=f"{DEFAULT_FRAME_HZ:g}",
+                   help=f"3-D frames per simulated second ({lo:g}..{hi:g}, default {DEFAULT_FRAME_HZ:g}); "
+                        "the time series keep every physics step")
+    p.set_defaults(func=cmd_log)
 
 
 def _number(name: str, text, low: float, high: float, unit: str = ""):
@@ -119,3 +130,22 @@ def cmd_view(args) -> int:
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(0)
+
+
+def cmd_log(args) -> int:
+    """`gaitopt log`: walk the gait once and write it as a Rerun recording."""
+    from ..report.recording import FRAME_HZ_RANGE, require_rerun, write_recording
+
+    fps = _number("fps", args.fps, *FRAME_HZ_RANGE)
+    out = Path(args.output)
+    if out.suffix.lower() != ".rrd":
+        raise InputError(f"output: '{out}' must end in .rrd")
+    if not out.parent.exists():
+        raise InputError(f"output: folder '{out.parent}' does not exist")
+    require_rerun()  # before walking anything
+    rec, source = _design(args)
+    info = write_recording(rec, out, frame_hz=fps, name=source)
+    print(f"wrote {info.path}: {info.frames} 3-D frames and {info.series_rows} time-series rows over "
+          f"{info.duration_s:.2f} s of the {source}; {len(info.entities)} entities, {info.bytes / 1e6:.1f} MB; "
+          f"open it with `rerun {info.path}`")
+    return 0
