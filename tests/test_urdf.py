@@ -147,3 +147,13 @@ def test_write_urdf(tmp_path):
     assert path.name == "khr3hv_flat.urdf"
     model = mujoco.MjModel.from_xml_path(str(path))
     assert model.body_mass.sum() == pytest.approx(mujoco.MjModel.from_xml_string(robot_xml(robot_params("flat"))).body_mass.sum())
+
+
+def test_model_command_writes_the_urdf(tmp_path, capsys):
+    from gaitopt.cli.main import main
+
+    assert main(["model", "--foot", "toed", "--write-urdf", str(tmp_path)]) == 0
+    assert f"wrote {tmp_path / 'khr3hv_toed.urdf'}" in capsys.readouterr().out
+    tree = ET.parse(tmp_path / "khr3hv_toed.urdf")
+    frames = {link.get("name") for link in tree.iter("link")}
+    assert {TRUNK_FRAME, *FOOT_FRAMES.values(), *SOLE_FRAMES.values()} <= frames

@@ -133,6 +133,8 @@ class ZmpWalk:
     #: Planned CoM (n, 3), m; the CoM the IK reached (n, 3), m.
     com_m: np.ndarray
     com_ik_m: np.ndarray
+    #: Planned foot-frame positions (n, 2, 3), m: left, right.
+    feet_m: np.ndarray
     #: Planned ZMP (n, 2), m, and its signed distance inside the planned support polygon (n,), mm.
     zmp_m: np.ndarray
     zmp_inside_mm: np.ndarray
@@ -315,7 +317,7 @@ def plan_walk(zp: ZmpParams | None = None, foot: str = "toed", params: RobotPara
     omega = math.sqrt(GRAVITY_M_S2 / hp.walk_com_height)
     n_frames = int(math.floor(trajectory.t_end / FRAME_S + 1e-9)) + 1
     names = servo_joint_names()
-    joints, com, com_ik, zmp, inside, both, polygons = [], [], [], [], [], [], []
+    joints, com, com_ik, zmp, inside, both, polygons, feet_m = [], [], [], [], [], [], [], []
     foot_err = com_err = 0.0
     for k in range(n_frames):
         t = k * FRAME_S
@@ -331,6 +333,7 @@ def plan_walk(zp: ZmpParams | None = None, foot: str = "toed", params: RobotPara
             reached = robot.get_T_world_frame(FOOT_FRAMES[side])
             foot_err = max(foot_err, float(np.abs(reached[:3, 3] - target[:3, 3]).max()))
         com_err = max(com_err, float(np.abs(com_ik[-1] - com[-1]).max()))
+        feet_m.append([trajectory.get_T_world_left(t)[:3, 3], trajectory.get_T_world_right(t)[:3, 3]])
         p = np.array(trajectory.get_p_world_ZMP(t, omega))[:2]
         # At a support switch the ZMP may jump (it is the previous part's at the switch instant), and
         # both supports touch the floor: the ZMP counts as inside if it is inside either.
@@ -348,7 +351,8 @@ def plan_walk(zp: ZmpParams | None = None, foot: str = "toed", params: RobotPara
                 for f in footsteps]
     return ZmpWalk(
         params=zp, foot=foot, start_s=START_S, times_s=np.arange(n_frames) * FRAME_S, joint_names=names,
-        joints_deg=np.array(joints), com_m=np.array(com), com_ik_m=np.array(com_ik), zmp_m=np.array(zmp),
+        joints_deg=np.array(joints), com_m=np.array(com), com_ik_m=np.array(com_ik), feet_m=np.array(feet_m),
+        zmp_m=np.array(zmp),
         zmp_inside_mm=np.array(inside), double_support=np.array(both), support_polygons=polygons,
         footsteps=steps_xy, single_supports=singles, ik_foot_error_mm=foot_err * 1e3, ik_com_error_mm=com_err * 1e3,
         planning_foot_mm=(rect.length_m * 1e3, planning_width * 1e3),
