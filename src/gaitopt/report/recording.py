@@ -3,7 +3,7 @@
 `write_recording(trajectory, path)` writes one file that Rerun's viewer opens offline
 (`rerun walk.rrd`). What it holds, by entity path, on the timeline `time` (simulated time, s):
 
-- `/world/floor`: the floor, a thin box (static).
+- `/world/floor`: the floor under the walk, a thin box (static).
 - `/world/robot/<body>`: every body of the MuJoCo model as a transform (world position m and
   orientation) at every 3-D frame (`frame_hz`, default 100 Hz of simulated time);
   `/world/robot/<body>/visual/<geom>` and `.../collision/<geom>`: the body's geoms in the body's
@@ -19,7 +19,8 @@
   it reached, deg, at every physics step; `/feet/<side>_normal_force`: N; `/com/height` and
   `/com/forward`: mm.
 
-Rerun is the optional extra `rerun` (rerun-sdk); without it `require_rerun` raises a one-line
+The file carries a default layout (`default_blueprint`): the 3-D walk beside one plot per leg
+servo, commanded against measured. Rerun is the optional extra `rerun` (rerun-sdk); without it `require_rerun` raises a one-line
 InputError. The file is written through `rerun.RecordingStream.save`, in memory, so nothing is
 spawned and no viewer is needed.
 """
@@ -138,6 +139,26 @@ def _support_polygon(trajectory, row: int, z_m: float) -> np.ndarray | None:
     return np.column_stack([ring, np.full(len(ring), z_m)])
 
 
+def default_blueprint(rr, model: mujoco.MjModel):
+    """The layout the viewer opens with: the walk in 3-D beside a plot per leg servo (commanded
+    against measured), the feet's normal forces and the CoM."""
+    import rerun.blueprint as rrb
+
+    from ..gait.functions import LEG_COMMAND_NAMES
+
+    joints = [n for n in LEG_COMMAND_NAMES if n in {model.actuator(a).name for a in range(model.nu)}]
+    plots = [rrb.TimeSeriesView(origin=f"/joints/{j}", name=f"{j}, deg") for j in joints]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(rrb.Spatial3DView(origin="/world", name="walk"),
+                         rrb.Horizontal(rrb.TimeSeriesView(origin="/feet", name="normal force, N"),
+                                        rrb.TimeSeriesView(origin="/com", name="CoM, mm")),
+                         row_shares=[3, 1]),
+            rrb.Grid(*plots, grid_columns=2, name="leg servos: commanded and measured, deg"),
+            column_shares=[1, 1]),
+        collapse_panels=True)
+
+
 def write_recording(trajectory, path: str | Path, frame_hz: float = DEFAULT_FRAME_HZ, name: str = "walk",
                     model: mujoco.MjModel | None = None) -> RecordingInfo:
     """Write a Trajectory (one walk) as a Rerun .rrd file at `path` (see the module docstring).
@@ -181,16 +202,17 @@ def write_recording(trajectory, path: str | Path, frame_hz: float = DEFAULT_FRAM
         entities.add(entity)
 
     try:
-        rec.save(path)  # a file sink from the start: everything logged below goes to the file
+        # A file sink from the start: everything logged below goes to the file.
+        rec.save(path, default_blueprint=default_blueprint(rr, model))
         rec.send_recording_name(name)
         log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP)
 
-        # -- the floor: MuJoCo's plane (half sizes; 0 means infinite: 1 m is drawn)
-        floor = [g for g in range(model.ngeom) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE]
-        if floor:
-            g = floor[0]
-            half = [float(model.geom_size[g][0]) or 1.0, float(model.geom_size[g][1]) or 1.0, 0.0005]
-            log("/world/floor", rr.Boxes3D(half_sizes=[half], centers=[[*model.geom_pos[g][:2], -0.0005]],
+        # -- the floor (MuJoCo's plane): the part under the walk, 0.2 m around the CoM's path
+        com = np.asarray(trajectory.com_m, dtype=float)
+        if any(model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE for g in range(model.ngeom)):
+            low, high = com[:, :2].min(axis=0) - 0.2, com[:, :2].max(axis=0) + 0.2
+            log("/world/floor", rr.Boxes3D(half_sizes=[[*((high - low) / 2), 0.0005]],
+                                           centers=[[*((high + low) / 2), -0.0005]],
                                            colors=[[200, 200, 200, 255]], fill_mode="solid"))
 
         # -- bodies: world pose per frame; geoms static in the body's frame
@@ -222,7 +244,6 @@ def write_recording(trajectory, path: str | Path, frame_hz: float = DEFAULT_FRAM
                 shape)
 
         # -- centre of mass
-        com = np.asarray(trajectory.com_m, dtype=float)
         columns("/world/com", frame_time, rr.Points3D.columns(positions=com[rows]))
         log("/world/com", rr.Points3D.from_fields(radii=[0.006], colors=[[230, 50, 50, 255]]))
         log("/world/com_path", rr.LineStrips3D([com], radii=[0.0015], colors=[[230, 50, 50, 255]]))
@@ -258,9 +279,10 @@ def write_recording(trajectory, path: str | Path, frame_hz: float = DEFAULT_FRAM
         measured = np.degrees(trajectory.qpos[:, trajectory.index.actuator_qpos])
         for a in range(model.nu):
             joint = _name(model, "actuator", a)
-            for kind, values in (("commanded", commanded[:, a]), ("measured", measured[:, a])):
+            for kind, values, colour in (("commanded", commanded[:, a], [240, 150, 30, 255]),
+                                         ("measured", measured[:, a], [60, 130, 230, 255])):
                 entity = f"/joints/{joint}/{kind}"
-                log(entity, rr.SeriesLines(names=[f"{joint} {kind}, deg"]))
+                log(entity, rr.SeriesLines(names=[f"{joint} {kind}, deg"], colors=[colour]))
                 columns(entity, series_time, rr.Scalars.columns(scalars=values))
         force_n = np.asarray(trajectory.foot_force_n, dtype=float)
         for k, side in enumerate(SIDES):
