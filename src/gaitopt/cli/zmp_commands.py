@@ -101,7 +101,7 @@ def _write(out: Path, walk, result: dict) -> list[Path]:
 
 def cmd_zmp(args) -> int:
     """Plan, walk, fit, walk the fit; print or write the results."""
-    from ..zmp import require_placo
+    from ..zmp._placo import require_placo
 
     require_placo()
     zp = zmp_params_from_args(args)

@@ -13,25 +13,10 @@ and everything that needs placo calls `require_placo()`, which raises a one-line
 
 from __future__ import annotations
 
-from ..errors import InputError
-
-#: The placo release the walk was written and tested against (its signatures change between versions).
-PLACO_VERSION = "0.10.2"
-
-
-def require_placo():
-    """The `placo` module, or a one-line InputError saying how to install it."""
-    try:
-        import placo
-    except ImportError:
-        raise InputError("placo: not installed; the ZMP walk needs the optional extra: "
-                         f"pip install 'gaitopt[zmp]' (placo=={PLACO_VERSION})") from None
-    return placo
-
-
-from .commands import zmp_controls, zmp_leg_commands_deg  # noqa: E402
-from .fit import fit_eq1, fit_walk  # noqa: E402
-from .plan import ZmpParams, ZmpWalk, plan_walk  # noqa: E402
+from ._placo import PLACO_VERSION, require_placo
+from .commands import zmp_controls, zmp_leg_commands_deg
+from .fit import fit_eq1, fit_walk
+from .plan import ZmpParams, ZmpWalk, plan_walk
 
 __all__ = ["PLACO_VERSION", "ZmpParams", "ZmpWalk", "fit_eq1", "fit_walk", "plan_walk", "require_placo",
            "zmp_controls", "zmp_leg_commands_deg"]

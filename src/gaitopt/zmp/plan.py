@@ -45,6 +45,7 @@ from ..robot.mjcf import fixed_pose_deg
 from ..robot.model import load_model, robot_params as default_robot_params
 from ..robot.parameters import RobotParams, servo_joint_names
 from ..robot.urdf import FOOT_FRAMES, support_rectangle_m, urdf_xml
+from ._placo import require_placo
 
 #: Servo frame period: the joints are solved once per frame, s.
 FRAME_S = 0.02
@@ -239,8 +240,6 @@ def _home_feet_m(params: RobotParams, foot: str) -> dict:
 
 def plan_walk(zp: ZmpParams | None = None, foot: str = "toed", params: RobotParams | None = None) -> ZmpWalk:
     """Plan a straight ZMP walk with placo and solve its joints every 20 ms (see the module docstring)."""
-    from . import require_placo
-
     placo = require_placo()
     zp = zp or ZmpParams()
     params = params or default_robot_params(foot)
