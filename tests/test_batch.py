@@ -86,7 +86,7 @@ def test_threads_executor_through_minimize(tmp_path, monkeypatch):
     finally:
         ex.shutdown()
         store.close()
-    assert r.nfev == BLOCK == len(rows) == len(r.history)
+    assert r.n_walks == BLOCK == len(rows) == len(r.history)
     assert [row.seq for row in rows] == list(range(BLOCK))
     assert {row.status for row in rows} == {"ok"}
     for row in rows:  # each stored outcome is what the design gives walked alone, in this process

@@ -20,10 +20,12 @@ import gaitopt  # noqa: E402
 from gaitopt.errors import InputError  # noqa: E402
 from gaitopt.executors import SerialExecutor, make_executor  # noqa: E402
 from gaitopt.executors.dask import DaskExecutor, parse_scheduler  # noqa: E402
-from gaitopt.problem.problem import FunctionProblem, GaitProblem  # noqa: E402
+from gaitopt.config import RunConfig  # noqa: E402
+from gaitopt.problem.problem import FunctionProblem  # noqa: E402
 from gaitopt.storage import RunDatabase, design_hash  # noqa: E402
 
-PROBLEM = GaitProblem()
+#: What `gaitopt optimize --objective paper` minimises: the paper's problem at the search setting.
+PROBLEM = RunConfig(objective="paper").problem("search")
 #: `random` proposes one LHS block of 16 designs for a budget of 16.
 BUDGET = 16
 
@@ -85,7 +87,7 @@ def test_cli_optimize_on_local_cluster(tmp_path, reference):
     )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert summary["nfev"] == BUDGET
+    assert summary["n_walks"] == BUDGET
     with RunDatabase.in_directory(out, readonly=True) as store:
         check_rows(store.rows(), reference, BUDGET)
 
@@ -164,7 +166,7 @@ def test_killed_worker_loses_and_duplicates_nothing(tmp_path, reference):
     assert killed["tasks"] >= 1 and killed["running"] >= 1  # it died with a simulation in hand
     assert killed["pid"] not in workers_after.values()
     assert len(workers_after) == 2
-    assert r.nfev == BUDGET
+    assert r.n_walks == BUDGET
     check_rows(rows, reference, BUDGET)
     # Every worker, the restarted one included, holds the model once (built by the warm-up plugin).
     assert set(simulators.values()) == {1}
@@ -202,7 +204,7 @@ def test_a_design_that_kills_every_worker_is_recorded_as_failed(tmp_path):
         ev.evaluate([np.array([0.9, 0.5])])
         ev.evaluate([np.array([0.3, 0.4]), np.array([0.5, 0.6])])
         rows = store.rows()
-        nfev = ev.nfev
+        nfev = ev.n_evaluations
     finally:
         ex.shutdown()
         store.close()

@@ -43,7 +43,7 @@ def test_worker_process_killed_mid_run_loses_and_repeats_nothing(tmp_path):
         if (out / "run.db").exists():
             try:
                 with sqlite3.connect(out / "run.db") as c:
-                    done = c.execute("SELECT COUNT(*) FROM simulations WHERE status = 'ok'").fetchone()[0]
+                    done = c.execute("SELECT COUNT(*) FROM evaluations WHERE status = 'ok'").fetchone()[0]
             except sqlite3.OperationalError:
                 pass
         workers = [p for p in psutil.Process(proc.pid).children(recursive=True) if "spawn_main" in " ".join(p.cmdline())

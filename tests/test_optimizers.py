@@ -1,4 +1,4 @@
-"""Optimizers on 16-D test functions with known optima; nfev, determinism, memo, budget."""
+"""Optimizers on 16-D test functions with known optima; walks counted, determinism, memo, budget."""
 
 import numpy as np
 import pytest
@@ -49,7 +49,7 @@ def test_method_finds_known_optimum(function, method, budget, tol):
     optimum = -8.0 if function is constrained_linear else 0.0
     options = FAST_SAO if method == "sao" else None
     r = gaitopt.minimize(function, method=method, budget=budget, seed=1, bounds=BOUNDS, options=options)
-    assert r.nfev == budget == len(r.history)
+    assert r.n_walks == budget == len(r.history)
     assert r.fun - optimum <= tol
     assert r.fun == pytest.approx(function(r.x))
     assert np.all(np.diff(r.history[np.isfinite(r.history)]) <= 0)  # history never gets worse
@@ -68,7 +68,7 @@ def test_random_search_beats_what_100_uniform_points_give_and_is_the_best_of_its
         return calls[-1]
 
     r = gaitopt.minimize(recorded, method="random", budget=1000, seed=1, bounds=BOUNDS)
-    assert r.nfev == 1000 == len(calls) == len(r.history)
+    assert r.n_walks == 1000 == len(calls) == len(r.history)
     assert r.fun <= 60.0
     assert r.fun == min(calls) == r.history[-1] == sphere(r.x)  # its best is the best point it evaluated
     first = calls[:100]
@@ -124,7 +124,7 @@ def test_memo_never_simulates_a_design_twice():
     x = np.full(DIM, 0.5)
     first = ev.evaluate([x, x, x + 1])
     again = ev.evaluate([x + 1, x])
-    assert len(calls) == 2 and ev.nfev == 2
+    assert len(calls) == 2 and ev.n_evaluations == 2
     assert first[0].objective == again[1].objective
 
 
@@ -142,7 +142,7 @@ def _sao_tags(options, tmp_path, budget=32):
         result = gaitopt.minimize(sphere, method="sao", budget=budget, seed=4, bounds=BOUNDS, options=options, store=store)
         rows = sorted(store.rows(), key=lambda r: r.seq)
     tags = [r.tag.split(":", 1)[-1] for r in rows if r.tag != "initial"]
-    assert result.nfev == budget and len(tags) == budget - TINY_SAO.min_initial
+    assert result.n_walks == budget and len(tags) == budget - TINY_SAO.min_initial
     return tags, np.array([r.x for r in rows])
 
 

@@ -79,7 +79,7 @@ def _id(case):
 def test_peer_finds_known_optimum(function, method, budget, tol):
     optimum = -8.0 if function is constrained_linear else 0.0
     r = gaitopt.minimize(function, method=method, budget=budget, seed=1, bounds=BOUNDS)
-    assert r.nfev == budget == len(r.history)
+    assert r.n_walks == budget == len(r.history)
     assert r.fun - optimum <= tol
     assert r.fun == pytest.approx(function(r.x))
 
@@ -161,7 +161,7 @@ def test_peer_run_resumes_to_exactly_its_budget_with_the_same_designs(method, tm
     with _store(tmp_path / "cut") as store:
         resumed = gaitopt.minimize(sphere, method=method, budget=budget, seed=3, bounds=BOUNDS, store=store)
         rows = sorted(store.rows(), key=lambda r: r.seq)
-    assert len(rows) == budget == resumed.nfev
+    assert len(rows) == budget == resumed.n_walks
     assert all(r.status == "ok" for r in rows)
     assert len({tuple(r.x) for r in rows}) == budget
     np.testing.assert_array_equal(np.array([r.x for r in rows]), np.array(reference))
@@ -231,7 +231,7 @@ class RacingPriorSphere(PriorSphere):
         self.calls += 1
         if self.interrupt_after is not None and self.calls > self.interrupt_after:
             raise KeyboardInterrupt
-        return {"objective": sphere(x), "feasible": True, "walks": 1 if x[2] < 0 else 2}
+        return {"objective": sphere(x), "feasible": True, "n_walks": 1 if x[2] < 0 else 2}
 
 
 @pytest.mark.parametrize("method", ["nevergrad", "random"])
@@ -250,7 +250,7 @@ def test_racing_run_resumes_with_the_same_prior_and_designs(method, tmp_path):
     X = np.array([r.x for r in rows])
     assert np.sum(np.isclose(X[:, 0], 1.0) & np.isclose(X[:, 1], -1.0)) == 12
     np.testing.assert_array_equal(X, reference)
-    assert sum(r.metrics["walks"] for r in rows) <= budget
+    assert sum(r.metrics["n_walks"] for r in rows) <= budget
 
 
 def test_nevergrad_runs_through_its_metamodel_budgets_and_restores_nevergrad():
@@ -258,5 +258,5 @@ def test_nevergrad_runs_through_its_metamodel_budgets_and_restores_nevergrad():
     original = ng.optimization.optimizerlib.learn_on_k_best
     # 300 evaluations in 16-D: NGOpt's choice fits a metamodel, whose step numpy 2 breaks
     r = gaitopt.minimize(sphere, method="nevergrad", budget=300, seed=0, bounds=BOUNDS)
-    assert r.nfev == 300 and r.fun < sphere(np.zeros(DIM))  # better than the centre it starts from
+    assert r.n_walks == 300 and r.fun < sphere(np.zeros(DIM))  # better than the centre it starts from
     assert ng.optimization.optimizerlib.learn_on_k_best is original

@@ -33,9 +33,9 @@ from gaitopt.gait import PARAMETER_NAMES
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.report import figures
 from gaitopt.report.html import write_report
-from gaitopt.config import stored_settings
+from gaitopt.config import stored_config
 from gaitopt.report.runs import find_runs
-from gaitopt.simulation import WalkSimulator, walk_metrics
+from gaitopt.simulation import walk_metrics
 from gaitopt.simulation.metrics import support_margins_mm
 from gaitopt.report.video import frame_count, write_video
 
@@ -60,9 +60,9 @@ def runs_dir(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def recording(runs_dir):
-    """The best stored design of the runs, re-simulated step by step."""
+    """The best stored design of the runs, re-simulated step by step at the setting it was searched at."""
     run, row = find_runs(runs_dir).best()
-    return WalkSimulator(run.foot, stored_settings(run.config)).walk(row.x)
+    return stored_config(run.config).problem("search").simulator().walk(row.x)
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +124,7 @@ def test_convergence_figure_draws_a_line_per_run_and_the_paper_reference(runs_di
     assert reference and reference[0].get_ydata()[0] == pytest.approx(-177.96)
     for run in runset.runs:
         h = run.history()
-        assert len(h["simulations"]) == BUDGET
+        assert len(h["n_walks"]) == BUDGET
         finite = h["objective"][np.isfinite(h["objective"])]
         assert np.all(np.diff(finite) <= 0)  # best-so-far never gets worse
 

@@ -55,7 +55,7 @@ def finished_rows(out) -> int:
     try:
         c = sqlite3.connect(f"file:{out / 'run.db'}?mode=ro", uri=True, timeout=30.0)
         try:
-            return c.execute("SELECT COUNT(*) FROM simulations WHERE status != 'running'").fetchone()[0]
+            return c.execute("SELECT COUNT(*) FROM evaluations WHERE status != 'running'").fetchone()[0]
         finally:
             c.close()
     except sqlite3.OperationalError:  # created, tables not yet
@@ -66,7 +66,7 @@ def stored(out) -> dict:
     """seq -> (design hash, status, objective, finished_at) of every row."""
     c = sqlite3.connect(f"file:{out / 'run.db'}?mode=ro", uri=True, timeout=30.0)
     try:
-        return {r[0]: r[1:] for r in c.execute("SELECT seq, x_hash, status, objective, finished_at FROM simulations")}
+        return {r[0]: r[1:] for r in c.execute("SELECT seq, x_hash, status, objective, finished_at FROM evaluations")}
     finally:
         c.close()
 
@@ -170,3 +170,65 @@ def test_rows_record_config_code_version_and_every_simulation(tmp_path, uninterr
         assert key in r.metrics
     assert r.wall_s > 0 and r.tag.startswith("round-")
     assert np.isfinite(r.objective)
+
+
+STAGED = """
+[robust]
+stages = [1, 2, 4]
+holdout_draws = 0
+[walking]
+required = false
+[sao]
+batch_size = 4
+min_initial = 12
+initial_fraction = 0.0
+de_maxiter = 15
+[sao.surrogate]
+n_models = 2
+first_epochs = 100
+refit_epochs = 20
+"""
+STAGED_BUDGET = 80
+
+
+def staged_optimize(out, config, budget):
+    cmd = [sys.executable, "-m", "gaitopt.cli.main", "optimize", "--method", "sao", "--budget", str(budget),
+           "--seed", "4", "--foot", "flat", "--workers", "serial", "--config", str(config), "--out", str(out),
+           "--no-report", "--no-verify", "--json"]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def walks_of(out) -> dict:
+    """seq -> (design, batch, walks' Z_f) of every finished row."""
+    return {r.seq: (tuple(r.x), r.batch, tuple(r.metrics["walk_forward_mm"])) for r in rows(out) if r.status == "ok"}
+
+
+def test_killed_staged_run_resumes_without_a_lost_or_repeated_walk(tmp_path):
+    """The robust objective with racing stages and fresh draws per batch: a run killed mid-way and
+    resumed walks every candidate under its own batch's draws, loses no finished walk, repeats none,
+    and ends as the uninterrupted run does, with exactly the walks its rows report."""
+    cfg = tmp_path / "staged.toml"
+    cfg.write_text(STAGED)
+    whole_dir = tmp_path / "whole"
+    assert staged_optimize(whole_dir, cfg, STAGED_BUDGET).wait(timeout=900) == 0
+    whole = walks_of(whole_dir)
+    out = tmp_path / "killed"
+    proc = staged_optimize(out, cfg, 100 * STAGED_BUDGET)
+    try:
+        wait_for_rows(out, 14, proc)
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    before = stored(out)
+    finished = {seq: row for seq, row in before.items() if row[1] != "running"}
+    walked_before = sum(r.metrics["n_walks"] for r in rows(out) if r.status == "ok")
+    assert len(finished) >= 14 and walked_before < STAGED_BUDGET  # killed well inside the budget
+    resumed = staged_optimize(out, cfg, STAGED_BUDGET)
+    assert resumed.wait(timeout=900) == 0, resumed.communicate()
+    after = stored(out)
+    assert all(after[seq] == row for seq, row in finished.items())  # not walked again
+    assert walks_of(out) == whole  # same designs, same batches, the same walks
+    assert sum(r.metrics["n_walks"] for r in rows(out)) <= STAGED_BUDGET

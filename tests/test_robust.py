@@ -17,32 +17,32 @@ def test_chance_constraint_and_quantile_on_known_cases():
     assert s["chance_penalty"] == pytest.approx(0.5) and not s["feasible"]
     assert s["forward_q_mm"] == 60.0  # 20th percentile of 5 values (inverted CDF): the smallest
     assert s["objective"] == pytest.approx(-60.0 + GAMMA * 0.5)
-    assert s["feasible_rate"] == pytest.approx(0.6)
+    assert s["walks_feasible_share"] == pytest.approx(0.6)
     # One infeasible walk of five is allowed.
     s = robust_score([0.0, 0.0, 0.0, 7.0, 0.0], [50.0, 40.0, 30.0, 20.0, 10.0], 5, 0.4, 0.8)
     assert s["feasible"] and s["chance_penalty"] == 0.0 and s["forward_q_mm"] == 20.0
     assert s["objective"] == -20.0
     # Racing: only the nominal walk was run; the skipped walks count as bad as it, so P is its P.
     s = robust_score([4.0], [120.0], 5, 0.2, 0.8)
-    assert s["walks"] == 1 and s["chance_penalty"] == 4.0 and s["feasible_rate"] == 0.0
+    assert s["n_walks"] == 1 and s["chance_penalty"] == 4.0 and s["walks_feasible_share"] == 0.0
 
 
 @pytest.fixture(scope="module")
 def problem():
-    return RobustGaitProblem(foot="flat", walks_per_evaluation=3, max_slip_ratio=None)
+    return RobustGaitProblem(foot="flat", stages=(1, 3))
 
 
 def test_common_random_numbers_are_the_same_for_every_candidate(problem):
-    again = RobustGaitProblem(foot="flat", walks_per_evaluation=3, max_slip_ratio=None)
+    again = RobustGaitProblem(foot="flat", stages=(1, 3))
     assert problem.perturbations() == again.perturbations()
-    other = RobustGaitProblem(foot="flat", walks_per_evaluation=3, max_slip_ratio=None, perturbation_seed=7)
+    other = RobustGaitProblem(foot="flat", stages=(1, 3), perturbation_seed=7)
     assert problem.perturbations() != other.perturbations()
 
 
 def test_batched_walks_equal_separate_walks(problem):
     """A candidate's K walks in one batch give the metrics of K walks made one by one."""
     out = problem.evaluate_batch([DEFAULT_GAIT])[0]
-    assert out["nominal_feasible"] and out["walks"] == 3
+    assert out["nominal_feasible"] and out["n_walks"] == 3
     sim = problem.simulator()
     alone = [walk_metrics(sim.walk(DEFAULT_GAIT))] + [walk_metrics(sim.walk(DEFAULT_GAIT, p))
                                                        for p in problem.perturbations()]
@@ -53,17 +53,17 @@ def test_racing_counts_every_walk_it_ran_and_no_more(tmp_path, problem):
     falls = crouch_design()
     falls[[1, 5, 9, 13]] = [12.0, 40.0, 50.0, 40.0]
     raced = problem.evaluate_batch([falls, DEFAULT_GAIT])
-    assert raced[0]["walks"] == 1 and not raced[0]["nominal_feasible"]  # stopped after its nominal walk
-    assert raced[1]["walks"] == 3
+    assert raced[0]["n_walks"] == 1 and not raced[0]["nominal_feasible"]  # stopped after its nominal walk
+    assert raced[1]["n_walks"] == 3
     store = RunDatabase.in_directory(tmp_path)
     try:
         r = gaitopt.minimize(problem, method="random", budget=12, seed=0, store=store)
         rows = store.rows()
     finally:
         store.close()
-    walks = [row.metrics["walks"] for row in rows]
+    walks = [row.metrics["n_walks"] for row in rows]
     assert all(w == len(row.metrics["walk_forward_mm"]) for w, row in zip(walks, rows))
-    assert r.nfev == sum(walks) <= 12
+    assert r.n_walks == sum(walks) <= 12
     # Racing spent less than K per candidate on the ones that fell, so more than 12 / 3 candidates fit.
     assert len(rows) > 4 or all(w == 3 for w in walks)
 
@@ -72,9 +72,12 @@ def test_resume_gives_the_same_perturbed_walks(tmp_path, problem):
     store = RunDatabase.in_directory(tmp_path)
     try:
         gaitopt.minimize(problem, method="random", budget=9, seed=1, store=store)
-        first = {tuple(row.x): row.metrics["walk_forward_mm"] for row in store.rows()}
+        first = {tuple(row.x): (row.batch, row.metrics["walk_forward_mm"]) for row in store.rows()}
     finally:
         store.close()
-    fresh = RobustGaitProblem(foot="flat", walks_per_evaluation=3, max_slip_ratio=None)
-    x, stored = next(iter(first.items()))
-    assert fresh.evaluate(np.array(x))["walk_forward_mm"] == stored
+    fresh = RobustGaitProblem(foot="flat", stages=(1, 3))
+    for x, (batch, stored) in first.items():
+        # The same batch gives the same draws; without an incumbent every stage runs, so the stored
+        # walks (raced against the run's incumbent) are the first walks of the fresh evaluation.
+        again = fresh.for_batch(batch, float("inf")).evaluate(np.array(x))["walk_forward_mm"]
+        assert again[: len(stored)] == stored

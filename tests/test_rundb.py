@@ -29,7 +29,7 @@ def test_journal_is_wal_and_stays_so_for_any_reader(tmp_path):
         # WAL is a property of the file: a plain connection that never asked for it sees it too.
         with sqlite3.connect(tmp_path / "run.db") as other:
             assert other.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
-            assert other.execute("SELECT COUNT(*) FROM simulations").fetchone()[0] == 1
+            assert other.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0] == 1
 
 
 def test_design_hash_is_the_designs_identity():
@@ -61,7 +61,7 @@ def test_outcomes_round_trip_and_failures_keep_their_error(tmp_path):
         db.finish(db.insert_running(X[1]), {"status": "failed", "objective": float("inf"), "feasible": False,
                                             "error": "RuntimeError: boom", "wall_s": 0.5})
         good, bad = db.rows()
-        raw = db.conn.execute("SELECT metrics FROM simulations WHERE seq = 0").fetchone()[0]
+        raw = db.conn.execute("SELECT metrics FROM evaluations WHERE seq = 0").fetchone()[0]
     np.testing.assert_array_equal(good.x, X[0])
     assert good.objective == -12.5 and good.feasible and good.metrics["lateral_mm"] == 3.0
     assert good.metrics["slip_mm"] is None and "NaN" not in raw and json.loads(raw)  # strict JSON: no NaN

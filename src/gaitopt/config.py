@@ -23,12 +23,15 @@ from .optimizers.peers import NevergradOptions, OptunaGpOptions, OptunaTpeOption
 from .optimizers.sao import SaoOptions
 from .optimizers.surrogate import SurrogateOptions
 from .problem.defaults import DEFAULT_BOUNDS
+from .problem.problem import WalkingConstraints
 from .robot.model import FOOT_NAMES
 from .robot.parameters import ServoParams
 from .simulation.settings import CONES, INTEGRATORS, JACOBIANS, SOLVERS, SimSettings
 
-#: Default simulation budget of `gaitopt optimize` (chosen so the demo fits in minutes on 2 cores).
+#: Default walk budget of `gaitopt optimize` (chosen so the demo fits in minutes on 2 cores).
 DEFAULT_BUDGET = 600
+#: The search setting (docs/fidelity.md, benchmarks/search_setting.py): implicitfast at 2 ms.
+SEARCH_SETTINGS = SimSettings(integrator="implicitfast", timestep_s=0.002)
 MAX_BUDGET = 1_000_000
 
 
@@ -45,17 +48,34 @@ class VerifyOptions:
 class RobustOptions:
     """The robust objective (the default): see problem.RobustGaitProblem."""
 
-    #: K: walks per candidate, the nominal walk and K - 1 perturbed ones.
-    walks_per_evaluation: int = 5
+    #: Cumulative walks per racing stage: the nominal walk, then perturbed ones; K = the last (16).
+    stages: tuple = (1, 4, 16)
     #: Quantile of Z_f over the K walks that is maximised.
     quantile: float = 0.2
     #: Share of the K walks in which the constraints must hold.
     chance: float = 0.8
-    #: Per-walk slip limit, share of that walk's Z_f (0: off, the default: every walking gait found so
-    #: far slips more than half its Z_f, and the limit then drives the search to standing still).
-    max_slip_ratio: float = 0.0
-    #: Seed of the K - 1 perturbations (common random numbers for every candidate).
+    #: Seed of the perturbations: each batch's fresh draws and the hold-out draws derive from it.
     perturbation_seed: int = 2024
+    #: New draws for every batch (shared within it); false: one set of K - 1 draws for the whole run.
+    fresh_draws: bool = True
+    #: The run's result: the best of its `holdout_top` best candidates on `holdout_draws` draws no
+    #: candidate was searched on, walked at the verify setting (`[simulation]`).
+    holdout_top: int = 5
+    holdout_draws: int = 15
+
+
+@dataclass(frozen=True)
+class WalkingOptions(WalkingConstraints):
+    """Walking required by the robust objective (table `[walking]`): see problem.WalkingConstraints."""
+
+    #: Add the walking constraints to the robust objective (the paper's objective never has them).
+    required: bool = True
+
+    def constraints(self) -> WalkingConstraints | None:
+        """The constraints, or None when not required."""
+        if not self.required:
+            return None
+        return WalkingConstraints(**{f.name: getattr(self, f.name) for f in dataclasses.fields(WalkingConstraints)})
 
 
 @dataclass(frozen=True)
@@ -83,7 +103,10 @@ class RunConfig:
     #: What a design vector expresses (table `[gait]`, gait.space): the paper's 16 open-loop
     #: coefficients by default; clearance terms, a free cycle and a gyro stabilizer widen it.
     gait: GaitSpace = field(default_factory=lambda: PAPER_SPACE)
+    #: The verify setting: the converged physics every reported gait is judged at (verify, report, export).
     simulation: SimSettings = field(default_factory=SimSettings)
+    #: The search setting: the physics candidates are walked at during optimization (see docs/fidelity.md).
+    search: SimSettings = field(default_factory=lambda: SEARCH_SETTINGS)
     sao: SaoOptions = field(default_factory=SaoOptions)
     de: DeOptions = field(default_factory=DeOptions)
     cmaes: CmaesOptions = field(default_factory=CmaesOptions)
@@ -92,6 +115,7 @@ class RunConfig:
     optuna_gp: OptunaGpOptions = field(default_factory=OptunaGpOptions)
     nevergrad: NevergradOptions = field(default_factory=NevergradOptions)
     robust: RobustOptions = field(default_factory=RobustOptions)
+    walking: WalkingOptions = field(default_factory=WalkingOptions)
     #: The servo model; `--servo servo.toml` (from `gaitopt sysid`) sets it.
     servo: ServoParams = field(default_factory=ServoParams)
     verify: VerifyOptions = field(default_factory=VerifyOptions)
@@ -100,21 +124,25 @@ class RunConfig:
         """(dim, 2) bounds of the run's gait space (`gait`) with the overrides applied."""
         return design_bounds(self.gait, self.bounds)
 
-    def problem(self):
+    def problem(self, setting: str = "verify"):
         """The run's problem, built here and nowhere else: a RobustGaitProblem for the robust
-        objective, else the paper's GaitProblem; foot, physics, servo model, design space and bounds
-        from this config."""
+        objective, else the paper's GaitProblem; foot, servo model, design space, bounds and
+        constraints from this config, walked at the `verify` setting (`simulation`) or the
+        `search` one."""
         from .problem.problem import GaitProblem, RobustGaitProblem
 
+        if setting not in ("verify", "search"):
+            raise ValueError(f"setting: '{setting}' is not one of verify, search")
         b = self.bounds_array()
-        common = dict(foot=self.foot, settings=self.simulation, servo=self.servo, space=self.gait,
+        physics = self.simulation if setting == "verify" else self.search
+        common = dict(foot=self.foot, settings=physics, servo=self.servo, space=self.gait,
                       lower=tuple(float(v) for v in b[:, 0]), upper=tuple(float(v) for v in b[:, 1]),
                       max_slip_mm=self.max_slip_mm or None)
         if self.objective == "robust":
             r = self.robust
-            return RobustGaitProblem(**common, walks_per_evaluation=r.walks_per_evaluation, quantile=r.quantile,
-                                     chance=r.chance, max_slip_ratio=r.max_slip_ratio or None,
-                                     perturbation_seed=r.perturbation_seed)
+            return RobustGaitProblem(**common, stages=r.stages, quantile=r.quantile, chance=r.chance,
+                                     perturbation_seed=r.perturbation_seed, fresh_draws=r.fresh_draws,
+                                     walking=self.walking.constraints())
         return GaitProblem(**common)
 
     def method_options(self):
@@ -134,10 +162,15 @@ RANGES = {
     "budget": (1, MAX_BUDGET),
     "seed": (0, 2**32 - 1),
     "max_slip_mm": (0.0, 1e4),
-    "robust.walks_per_evaluation": (1, 100),
+    "robust.stages[]": (1, 1000),
+    "robust.holdout_top": (1, 1000),
+    "robust.holdout_draws": (0, 10000),
     "robust.quantile": (0.0, 1.0),
     "robust.chance": (0.0, 1.0),
-    "robust.max_slip_ratio": (0.0, 10.0),
+    "walking.min_steps": (0, 1000),
+    "walking.min_air_fraction": (0.0, 1.0),
+    "walking.min_clearance_mm": (0.0, 100.0),
+    "walking.max_slip_ratio": (0.0, 10.0),
     "robust.perturbation_seed": (0, 2**32 - 1),
     "simulation.timestep_s": (1e-5, 0.005),
     "simulation.floor_friction": (1e-3, 3.0),
@@ -211,6 +244,9 @@ CHOICES = {
     "gait.stabilizer": STABILIZERS,
     "de.strategy": ("best1bin", "rand1bin", "currenttobest1bin", "best2bin", "rand2bin"),
 }
+# The search setting is physics like the verify setting: the same ranges and choices.
+RANGES.update({"search." + k.split(".", 1)[1]: v for k, v in list(RANGES.items()) if k.startswith("simulation.")})
+CHOICES.update({"search." + k.split(".", 1)[1]: v for k, v in list(CHOICES.items()) if k.startswith("simulation.")})
 
 
 def _check_number(path: str, value, kind: type):
@@ -248,6 +284,13 @@ def _coerce(path: str, value, default):
         if path in CHOICES and value not in CHOICES[path]:
             raise InputError(f"config: {path} = '{value}' is not one of {', '.join(CHOICES[path])}")
         return value
+    if path == "robust.stages":
+        if not isinstance(value, (list, tuple)) or not value:
+            raise InputError(f"config: {path} = {value!r} must be a list of whole numbers (cumulative walks, e.g. [1, 4, 16])")
+        stages = tuple(_check_number(f"{path}[]", v, int) for v in value)
+        if stages[0] != 1 or any(b <= a for a, b in zip(stages, stages[1:])):
+            raise InputError(f"config: {path} = {list(stages)} must start at 1 and grow (e.g. [1, 4, 16])")
+        return stages
     if isinstance(default, tuple):
         if not isinstance(value, (list, tuple)) or len(value) != len(default):
             raise InputError(f"config: {path} = {value!r} must be a list of {len(default)} numbers")

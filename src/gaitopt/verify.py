@@ -23,6 +23,7 @@ import numpy as np
 
 from .executors.cores import available_cores
 from .problem.problem import GaitProblem, com_height_min_mm
+from .problem.ranking import rank_key
 from .simulation.perturbations import FACTORS, Perturbation, PerturbationRanges, draw_perturbations, only_factor
 
 #: A gait is robust when at least this fraction of perturbed walks is feasible.
@@ -143,3 +144,15 @@ def verify_design(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, f
         report[key] = _spread([r[key] for r in runs])
     report["perturbed"] = [scalars(r) for r in runs]
     return report
+
+
+def holdout_choice(problem, candidates, draws: int, nthread: int = 1) -> dict:
+    """The run's result: the best of `candidates` (rows with x and seq) by the robust score of
+    `problem` (a RobustGaitProblem at the verify setting) over the nominal walk and `draws` hold-out
+    draws, a stream no batch of the search used. JSON-ready: every candidate's score and the choice."""
+    candidates = list(candidates)
+    scores = problem.holdout_scores([c.x for c in candidates], draws, nthread=nthread)
+    table = [{"seq": int(c.seq), "x": [float(v) for v in c.x], "score": s} for c, s in zip(candidates, scores)]
+    chosen = min(table, key=lambda t: rank_key(t["score"]["feasible"], t["score"]["objective"], t["seq"]))
+    return {"seqs": [t["seq"] for t in table], "draws": int(draws), "settings": problem.describe(),
+            "candidates": table, "chosen": chosen}

@@ -10,10 +10,13 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import InputError
 from .common import (FEET, add_gait_arguments, load_gait, parse_number, print_json, servo_overrides,
                      write_json)
 from ..optimizers.minimize import METHODS
+from ..problem.ranking import ranked, total_walks
 
 #: The paper's optimum (section 4): X_f, Z_f, R_f in mm, mm, deg.
 PAPER = {"lateral_mm": 0.044, "forward_mm": 177.96, "yaw_deg": 1.203, "com_height_mm": None}
@@ -31,10 +34,10 @@ def register(sub) -> None:
     p.add_argument("--config", metavar="FILE.toml", default=None)
     p.add_argument("--max-slip", type=str, default=None, metavar="MM", help="slip constraint, mm (0: off)")
     p.add_argument("--objective", choices=("robust", "paper"), default=None,
-                   help="robust (default): 20th percentile of Z_f over K walks, constraints in 80 %% of them; "
-                        "paper: Eq. 16 on the nominal walk")
-    p.add_argument("--robust", type=str, default=None, metavar="K",
-                   help="K walks per candidate for the robust objective (default 5)")
+                   help="robust (default): 20th percentile of Z_f over K walks, walking required, constraints in "
+                        "80 %% of them; paper: Eq. 16 on the nominal walk")
+    p.add_argument("--stages", type=str, default=None, metavar="1,4,16",
+                   help="racing stages of the robust objective, cumulative walks; K = the last (default 1,4,16)")
     p.add_argument("--no-prior", action="store_true", help="start every method blind: no prior designs")
     p.add_argument("--clearance", action="store_true", default=None,
                    help="widen the design: knee and ankle sin(2wt) terms e3, e4 (deg)")
@@ -96,8 +99,18 @@ def _resume_or_start(store, config, force: bool) -> bool:
     return True
 
 
+def _stages(text: str | None):
+    """--stages 1,4,16 as a list of whole numbers (checked by the config)."""
+    if text is None:
+        return None
+    try:
+        return [int(v) for v in text.replace(" ", "").split(",") if v]
+    except ValueError:
+        raise InputError(f"stages: '{text}' is not a list of whole numbers like 1,4,16") from None
+
+
 def _stored(store) -> int:
-    """Finished simulations in the database (0 if it cannot be read)."""
+    """Finished evaluations in the database (0 if it cannot be read)."""
     try:
         return store.count("ok") + store.count("failed")
     except sqlite3.Error:
@@ -140,7 +153,7 @@ def cmd_optimize(args) -> int:
         "prior": False if args.no_prior else None,
         "max_slip_mm": parse_number("max-slip", args.max_slip, float),
         "objective": args.objective,
-        "robust.walks_per_evaluation": parse_number("robust", args.robust, int, 1, 100),
+        "robust.stages": _stages(args.stages),
         "gait.clearance": args.clearance,
         "gait.free_cycle": args.free_cycle,
         "gait.stabilizer": args.stabilizer,
@@ -155,12 +168,12 @@ def cmd_optimize(args) -> int:
         parse_scheduler(config.scheduler)
     out = Path(args.out)
     _check_out_dir(out)
-    problem = config.problem()
+    problem = config.problem("search")  # candidates are walked at the search setting
+    judged = config.problem("verify")    # every reported gait at the verify setting
     store = RunDatabase.in_directory(out)
     try:
         resumed = _resume_or_start(store, config, args.force)
-        k = problem.walks_per_evaluation
-        done_before = sum(int(row.metrics.get("walks", k)) for row in store.rows() if row.status != "running")
+        done_before = total_walks(row.metrics for row in store.rows() if row.status != "running")
         executor = make_executor(workers, config.scheduler or None)
         bar = _progress_bar(config.budget, done_before, quiet=args.json)
         try:
@@ -169,38 +182,44 @@ def cmd_optimize(args) -> int:
                               prior=config.prior)
         except KeyboardInterrupt:
             bar.close()
-            print(f"\ninterrupted: {_stored(store)} simulations are stored in {out / 'run.db'}; "
+            print(f"\ninterrupted: {_stored(store)} evaluations are stored in {out / 'run.db'}; "
                   f"resume with: {_command_line()}", file=sys.stderr)
             return 130
         except (sqlite3.OperationalError, OSError) as exc:
             bar.close()
-            print(f"\ngaitopt: error: cannot write the run ({exc}); {_stored(store)} simulations are stored in "
+            print(f"\ngaitopt: error: cannot write the run ({exc}); {_stored(store)} evaluations are stored in "
                   f"{out / 'run.db'}; free space and resume with: {_command_line()}", file=sys.stderr)
             return 1
         finally:
             executor.shutdown(wait=False, cancel_futures=True)
         bar.close()
-        save_params(out / "best.json", result.x, space=config.gait, foot=config.foot, method=config.method, seed=config.seed,
-                    objective=result.fun, feasible=result.feasible,
-                    metrics={k: v for k, v in result.metrics.items() if isinstance(v, (int, float, bool, str))})
+        x, feasible, objective, chosen = _choose(config, judged, store, result, quiet=args.json)
+        nominal = chosen["nominal"]
+        save_params(out / "best.json", x, space=config.gait, foot=config.foot, method=config.method, seed=config.seed,
+                    objective=objective, feasible=feasible, metrics=nominal,
+                    settings={"search": problem.describe(), "verify": judged.describe()})
         summary = {
-            "method": config.method, "nfev": result.nfev, "feasible": result.feasible,
-            "forward_mm": result.metrics.get("forward_mm"), "lateral_mm": result.metrics.get("lateral_mm"),
-            "yaw_deg": result.metrics.get("yaw_deg"), "com_height_mm": result.metrics.get("com_height_mm"),
-            "objective": result.fun, "slip_mm": result.metrics.get("slip_mm"), "wall_s": round(result.wall_s, 2),
-            "resumed": resumed, "objective_kind": config.objective, "settings": problem.describe(),
+            "method": config.method, "n_walks": result.n_walks, "n_evaluations": result.n_evaluations,
+            "feasible": feasible, "objective": objective,
+            **{k: nominal.get(k) for k in ("forward_mm", "lateral_mm", "yaw_deg", "com_height_mm", "slip_mm", "steps",
+                                          "air_fraction", "clearance_mm")},
+            "wall_s": round(result.wall_s, 2), "resumed": resumed, "objective_kind": config.objective,
+            "search_settings": problem.describe(), "settings": judged.describe(),
+            "chosen_by": chosen["by"],
         }
         if config.objective == "robust":
-            summary["walk_feasible_rate"] = result.metrics.get("feasible_rate")
-            summary[f"forward_p{config.robust.quantile * 100:g}_mm"] = result.metrics.get("forward_q_mm")
-        extra = _after_run(args, config, problem, out, result)
+            summary["walks_feasible_share"] = chosen["score"].get("walks_feasible_share")
+            summary[f"forward_p{config.robust.quantile * 100:g}_mm"] = chosen["score"].get("forward_q_mm")
+        extra = _after_run(args, config, judged, out, x, feasible)
         summary.update(extra)
         store.set_info(summary=summary)
     finally:
         store.close()
     if not args.json:
-        print(f"\n{config.method} on the {config.foot} foot: {result.nfev} simulations, {result.wall_s:.1f} s")
-        print(_table(result.metrics, result.feasible))
+        print(f"\n{config.method} on the {config.foot} foot: {result.n_walks} walks ({result.n_evaluations} evaluations) "
+              f"at the search setting ({problem.settings.describe()}), {result.wall_s:.1f} s")
+        print(f"the result, {chosen['by']}, at the verify setting ({judged.settings.describe()}):")
+        print(_table(nominal, feasible))
         for key, value in extra.items():
             print(f"{key}: {value}")
         print(f"best design: {out / 'best.json'}")
@@ -209,15 +228,49 @@ def cmd_optimize(args) -> int:
     return 0
 
 
-def _after_run(args, config, problem, out: Path, result) -> dict:
-    """Verification and report, where those parts are installed."""
+def _choose(config, judged, store, result, quiet: bool):
+    """The run's result at the verify setting: (x, feasible, F, {"nominal", "score", "by"}).
+
+    Robust objective: the best, by the robust score on hold-out draws at the verify setting, of
+    the run's `holdout_top` best candidates (cached in the run database, so a finished run reports
+    without walking them again). Paper objective: the search's best, its nominal walk at the verify
+    setting.
+    """
+    from ..executors.cores import available_cores
+    from ..verify import holdout_choice, scalars
+
+    r = config.robust
+    if config.objective != "robust" or r.holdout_draws == 0:
+        out = judged.single_walk().evaluate(result.x)
+        return result.x, bool(out["feasible"]), float(out["objective"]), {
+            "nominal": scalars(out), "score": out, "by": "the search's best, walked at the verify setting"}
+    evaluations = [e for e in store.rows() if e.status == "ok"]
+    cached = store.info().get("holdout")
+    top = [e.seq for e in ranked(evaluations)[: r.holdout_top]]
+    if not cached or cached.get("seqs") != top or cached.get("draws") != r.holdout_draws:
+        if not quiet:
+            print(f"choosing among the {len(top)} best candidates: {len(top) * (r.holdout_draws + 1)} walks on "
+                  f"hold-out draws at the verify setting", file=sys.stderr)
+        cached = holdout_choice(judged, [e for e in evaluations if e.seq in top], r.holdout_draws,
+                                nthread=available_cores())
+        store.set_info(holdout=cached)
+    pick = cached["chosen"]
+    x = np.asarray(pick["x"], dtype=float)
+    score = pick["score"]
+    return x, bool(score["feasible"]), float(score["objective"]), {
+        "nominal": score["nominal"], "score": score,
+        "by": f"the best of the search's top {len(top)} on {r.holdout_draws} hold-out draws"}
+
+
+def _after_run(args, config, problem, out: Path, x, feasible: bool) -> dict:
+    """Verification (at the verify setting, `problem`) and report."""
     extra: dict = {}
     try:
         from ..verify import verify_design
     except ImportError:
         verify_design = None
-    if verify_design is not None and not args.no_verify and result.feasible:
-        v = verify_design(problem, result.x, draws=config.verify.draws, seed=config.verify.seed)
+    if verify_design is not None and not args.no_verify and feasible:
+        v = verify_design(problem, x, draws=config.verify.draws, seed=config.verify.seed)
         write_json(out / "verify.json", v)
         extra["feasible_rate"] = v["feasible_rate"]
         extra["verified_forward_median_mm"] = v["forward_mm"]["median"]
@@ -234,16 +287,16 @@ def _after_run(args, config, problem, out: Path, result) -> dict:
 
 
 class _progress_bar:
-    """tqdm bar: simulations done, best feasible forward distance, ETA."""
+    """tqdm bar: walks done, best feasible forward distance, ETA."""
 
     def __init__(self, total: int, initial: int, quiet: bool):
         from tqdm import tqdm
 
-        self.bar = tqdm(total=total, initial=min(initial, total), unit="sim", file=sys.stderr, disable=quiet,
+        self.bar = tqdm(total=total, initial=min(initial, total), unit="walk", file=sys.stderr, disable=quiet,
                         dynamic_ncols=True, smoothing=0.1)
 
     def update(self, progress) -> None:
-        self.bar.n = progress.n_simulations
+        self.bar.n = progress.n_walks
         best = progress.best_forward_mm
         self.bar.set_postfix_str(f"best feasible Z_f {best:.1f} mm" if math.isfinite(best) else "no feasible gait yet")
 

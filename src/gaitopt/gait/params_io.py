@@ -19,7 +19,8 @@ from ..errors import InputError, parse_user_toml, read_user_file
 from .functions import PARAMETER_NAMES
 from .space import PAPER_SPACE, GaitSpace
 
-ALLOWED_KEYS = {"x", "foot", "metrics", "objective", "method", "seed", "verify", "names", "feasible", "space"}
+ALLOWED_KEYS = {"x", "foot", "metrics", "objective", "method", "seed", "verify", "names", "feasible", "space",
+                "settings"}
 
 
 def _read_mapping(path: Path) -> dict:

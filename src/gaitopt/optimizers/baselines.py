@@ -14,7 +14,8 @@ from scipy.optimize import differential_evolution
 from scipy.stats import qmc
 
 from .evaluator import BudgetExhausted, Evaluator
-from .initial import best_evaluation, from_unit, planned_evaluations, prior_designs, spread, to_unit
+from ..problem.ranking import best as best_evaluation
+from .initial import from_unit, planned_evaluations, prior_designs, spread, to_unit
 
 
 @dataclass(frozen=True)

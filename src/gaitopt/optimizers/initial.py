@@ -2,8 +2,10 @@
 
 A problem may know where good designs lie: `problem.prior_designs(X)` maps designs (problem units)
 to its own idea of them (the gait problem makes the sole parallel to the pelvis, DESIGN.md section 7).
-The prior designs of a run are that map applied to a Latin hypercube in a box around the centre of
-the bounds (for the gait: the crouch pose with small amplitudes, which stands). They are the first
+The prior designs of a run are that map applied to a Latin hypercube in a box around the problem's
+prior centre (`problem.prior_centre()`, problem units), the centre itself first; without one,
+around the centre of the bounds (for the gait: the crouch pose with small amplitudes, which
+stands). A problem that requires walking centres its prior on a gait that steps. They are the first
 part of sao's initial design, and every other method is handed the very same designs first:
 
 - de: the first rows of its initial population;
@@ -45,16 +47,16 @@ def from_unit(problem, U) -> np.ndarray:
 
 
 def planned_evaluations(evaluator) -> int:
-    """Evaluations the run's budget plans for at full cost (simulations // walks per evaluation).
+    """Evaluations the run's budget plans for at full cost (walks // walks per evaluation).
 
     Fixed for the whole run, resumes included: a racing problem makes evaluations cheaper as it
-    goes, which raises `evaluator.budget`, so start-of-run sizes (initial design, prior designs,
+    goes, which raises `evaluator.evaluation_cap`, so start-of-run sizes (initial design, prior designs,
     a peer's planned budget) are taken from this instead.
     """
-    simulations = getattr(evaluator, "budget_simulations", None)
-    if simulations is None:
-        return int(evaluator.budget)
-    return int(simulations) // int(getattr(evaluator, "walks_per_evaluation", 1))
+    walks = getattr(evaluator, "budget_walks", None)
+    if walks is None:
+        return int(evaluator.evaluation_cap)
+    return int(walks) // int(getattr(evaluator, "walks_per_evaluation", 1))
 
 
 def initial_size(budget: int, fraction: float = INITIAL_FRACTION, minimum: int = MIN_INITIAL) -> int:
@@ -76,7 +78,12 @@ def initial_design(problem, n: int, seed, prior: bool = True, prior_fraction: fl
     fill = qmc.LatinHypercube(d=dim, seed=rng).random(n - n_prior)
     if n_prior == 0:
         return np.empty((0, dim)), fill
-    near = 0.5 + (qmc.LatinHypercube(d=dim, seed=rng).random(n_prior) - 0.5) * prior_scale
+    centre_of = getattr(problem, "prior_centre", None)
+    centre = centre_of() if centre_of is not None else None
+    centre_u = np.full(dim, 0.5) if centre is None else np.clip(to_unit(problem, centre), 0.0, 1.0)
+    near = centre_u + (qmc.LatinHypercube(d=dim, seed=rng).random(n_prior) - 0.5) * prior_scale
+    if centre is not None:
+        near[0] = centre_u
     mapping = getattr(problem, "prior_designs", None)
     if mapping is not None:
         near = to_unit(problem, mapping(from_unit(problem, near)))
@@ -93,10 +100,6 @@ def prior_designs(problem, budget: int, seed, prior: bool = True) -> np.ndarray:
         return np.empty((0, problem.dim))
     return initial_design(problem, initial_size(budget), seed, prior=True)[0]
 
-
-def best_evaluation(evaluations):
-    """The best of evaluations: feasible before infeasible, then the lowest objective, then the earliest."""
-    return min(evaluations, key=lambda e: (not e.feasible, e.objective, e.seq))
 
 
 def spread(U) -> float:

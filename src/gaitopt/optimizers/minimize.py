@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..executors import SerialExecutor
+from ..problem import ranking
 from ..problem.problem import FunctionProblem, Problem
 from ..storage.rundb import RunDatabase
 from .baselines import CmaesOptions, DeOptions, RandomOptions, run_cmaes, run_de, run_random
@@ -31,10 +31,11 @@ class Result:
     fun: float
     #: Every metric of that design.
     metrics: dict
-    #: Real simulations run for this result (rows of the run database).
-    nfev: int
-    #: Best feasible F after each evaluation (one simulation, or K with robust scoring), in the order
-    #: they were proposed (inf before the first).
+    #: Walks run for this result (every walk of every evaluation: what the budget counts).
+    n_walks: int
+    #: Evaluations (candidates, rows of the run database) they were spent on.
+    n_evaluations: int
+    #: Best feasible F after each evaluation, in the order they were proposed (inf before the first).
     history: np.ndarray
     #: Whether x satisfies every constraint.
     feasible: bool
@@ -43,20 +44,9 @@ class Result:
     wall_s: float = 0.0
 
 
-def best_feasible_history(evaluations) -> np.ndarray:
-    """Running minimum of feasible objectives, one entry per simulation (inf until the first)."""
-    best = math.inf
-    out = []
-    for e in evaluations:
-        if e.feasible and e.objective < best:
-            best = e.objective
-        out.append(best)
-    return np.array(out, dtype=float)
-
-
 def minimize(problem, method: str = "sao", budget: int = 200, seed: int = 0, executor=None,
              store: RunDatabase | None = None, callback=None, bounds=None, options=None, prior: bool = True) -> Result:
-    """Minimise `problem` (a Problem, or a callable f(x) -> float with `bounds`) within `budget` simulations.
+    """Minimise `problem` (a Problem, or a callable f(x) -> float with `bounds`) within `budget` walks.
 
     `executor` is any concurrent.futures.Executor (default: in this process); `store` a
     RunDatabase that keeps every simulation and lets an interrupted run resume; `callback`
@@ -94,6 +84,6 @@ def minimize(problem, method: str = "sao", budget: int = 200, seed: int = 0, exe
     best = evaluator.best()
     if best is None:
         raise RuntimeError("no simulation finished")
-    return Result(x=best.x, fun=best.objective, metrics=best.metrics, nfev=evaluator.n_simulations,
-                  history=best_feasible_history(evaluations), feasible=best.feasible, method=method, seed=seed,
+    return Result(x=best.x, fun=best.objective, metrics=best.metrics, n_walks=evaluator.n_walks,
+                  n_evaluations=len(evaluations), history=ranking.best_so_far(evaluations), feasible=best.feasible, method=method, seed=seed,
                   wall_s=time.perf_counter() - start)

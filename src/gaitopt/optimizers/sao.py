@@ -20,6 +20,7 @@ import numpy as np
 from scipy.optimize import differential_evolution
 from scipy.stats import qmc
 
+from ..problem import ranking
 from .evaluator import BudgetExhausted, Evaluator
 from .initial import (INITIAL_FRACTION, MIN_INITIAL, PRIOR_FRACTION, PRIOR_SCALE, from_unit, initial_size,
                       planned_evaluations, to_unit)
@@ -160,9 +161,7 @@ def propose_batch(problem, evaluations, ensemble, options: SaoOptions, rng, size
     """
     dim = problem.dim
     data_u = to_unit(problem, np.array([e.x for e in evaluations]))
-    objective = np.array([e.objective for e in evaluations])
-    feasible = np.array([e.feasible for e in evaluations])
-    order = np.argsort(np.where(feasible, objective, objective + 1e12))
+    order = sorted(range(len(evaluations)), key=lambda i: ranking.key_of(evaluations[i]))
     seeds = data_u[order]
     best = seeds[0]
     surrogate = _SurrogateObjective(problem, ensemble)
@@ -226,9 +225,10 @@ def next_trust_length(length: float, improved: bool, successes: int, failures: i
     return length, successes, failures
 
 
-def _best_score(evaluations) -> float:
-    """Best objective with infeasible designs ranked after every feasible one."""
-    return min((e.objective if e.feasible else 1e12 + e.objective for e in evaluations), default=np.inf)
+def _best_key(evaluations) -> tuple:
+    """The rank key (ranking.rank_key) of the best of evaluations, ignoring when it was proposed."""
+    best = ranking.best(evaluations)
+    return (True, True, 0.0) if best is None else ranking.key_of(best)[:3]
 
 
 def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, timings: dict | None = None,
@@ -260,20 +260,20 @@ def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, 
         ensemble = MLPEnsemble(options.surrogate, seed=seed)
         round_index = 0
         trust, successes, failures = options.trust_initial, 0, 0
-        while len(seen) < evaluator.budget:
-            best_before = _best_score(seen.values())
+        while len(seen) < evaluator.evaluation_cap:
+            best_before = _best_key(seen.values())
             start = time.perf_counter()
             evaluations = list(seen.values())
             X = to_unit(problem, np.array([e.x for e in evaluations]))
             ensemble.fit(X, _responses(problem, evaluations))
             fitted = time.perf_counter()
-            size = min(options.batch_size, evaluator.budget - len(seen))
+            size = min(options.batch_size, evaluator.evaluation_cap - len(seen))
             U, tags = propose_batch(problem, evaluations, ensemble, options, np.random.default_rng([seed, round_index]), size,
                                     trust)
             mid = time.perf_counter()
             ask(U, [f"round-{round_index}:{t}" for t in tags])
             if options.trust_region:
-                trust, successes, failures = next_trust_length(trust, _best_score(seen.values()) < best_before,
+                trust, successes, failures = next_trust_length(trust, _best_key(seen.values()) < best_before,
                                                                successes, failures, options)
             timings["surrogate_s"].append(mid - start)
             timings.setdefault("fit_s", []).append(fitted - start)

@@ -9,6 +9,17 @@ Constraints with the paper's sign slip fixed (DESIGN.md section 6), units mm and
     P  = v1 + v2 + v3 + v4  (+ v5 = max(slip - max_slip, 0) when a slip limit is set)
     F  = -Z_f + gamma * P,  gamma = 1000, minimised.
 
+Walking required (`WalkingConstraints`, the default problem's, table `[walking]`): a gait must
+take steps, lift its feet and not slide; each shortfall is one more violation added to P, in its
+own unit, so the search has a gradient towards walking:
+
+    v_steps     = max(min_steps - steps, 0)                          landings, both feet
+    v_air       = 100 * max(min_air_fraction - air_fraction, 0)      percentage points
+    v_clearance = max(min_clearance_mm - clearance_mm, 0)            mm
+    v_slip      = max(slip_mm - max_slip_ratio * max(Z_f, 0), 0)     mm
+
+(metrics: simulation.metrics). The paper's problem (`--objective paper`) has none of them.
+
 Y_min: the paper's 243 mm is a fall threshold for its own model, whose standing CoM it does not
 give. gaitopt keeps it as a drop: its first model stood with its CoM at 268.1 mm, so the paper's
 bound allowed a drop of COM_DROP_LIMIT_MM = 25.1 mm from standing, and Y_min is each walk's own
@@ -37,7 +48,7 @@ from ..simulation.metrics import walk_metrics
 from ..simulation.perturbations import draw_perturbations
 from ..simulation.rollout import WalkSimulator
 from ..simulation.settings import FULL_SAMPLES, SimSettings
-from .defaults import DEFAULT_BOUNDS
+from .defaults import DEFAULT_BOUNDS, DEFAULT_GAIT
 
 GAMMA = 1000.0
 LATERAL_LIMIT_MM = 20.0
@@ -62,6 +73,31 @@ def violations(lateral_mm, yaw_deg, com_height_mm, samples, slip_mm=0.0, max_sli
     if max_slip_mm is not None:
         v.append(np.maximum(np.asarray(slip_mm, dtype=float) - max_slip_mm, 0.0))
     return np.stack(np.broadcast_arrays(*v), axis=-1)
+
+
+@dataclass(frozen=True)
+class WalkingConstraints:
+    """What makes a walk a walk (see the module docstring); each bound in its own unit."""
+
+    #: Landings (a foot back on the floor after at least 50 ms in the air), both feet, over the walk.
+    min_steps: int = 5
+    #: Share of the periodic part (0.3-3.3 s) in which a foot is off the floor.
+    min_air_fraction: float = 0.5
+    #: Median peak height of the swing foot's sole above the floor, mm.
+    min_clearance_mm: float = 5.0
+    #: Foot slip at most this share of the forward distance Z_f.
+    max_slip_ratio: float = 1.0 / 3.0
+
+    def violations(self, steps, air_fraction, clearance_mm, slip_mm, forward_mm) -> np.ndarray:
+        """(v_steps, v_air, v_clearance, v_slip), >= 0; arrays broadcast (..., 4)."""
+        v = [
+            np.maximum(self.min_steps - np.asarray(steps, dtype=float), 0.0),
+            100.0 * np.maximum(self.min_air_fraction - np.asarray(air_fraction, dtype=float), 0.0),
+            np.maximum(self.min_clearance_mm - np.asarray(clearance_mm, dtype=float), 0.0),
+            np.maximum(np.asarray(slip_mm, dtype=float) - self.max_slip_ratio
+                       * np.maximum(np.asarray(forward_mm, dtype=float), 0.0), 0.0),
+        ]
+        return np.stack(np.broadcast_arrays(*v), axis=-1)
 
 
 def com_height_min_mm(standing_com_height_mm):
@@ -106,6 +142,12 @@ class Problem:
     def objective_from_responses(self, responses: np.ndarray) -> np.ndarray:
         """F from predicted responses (m, len(responses)); only for problems with responses."""
         raise NotImplementedError
+
+    def for_batch(self, batch: int, incumbent: float) -> "Problem":
+        """The problem that evaluates the candidates of batch number `batch`, where `incumbent` is the
+        best feasible F before it (a robust problem draws that batch's perturbations and races
+        against the incumbent); this problem itself by default."""
+        return self
 
     def key(self) -> dict:
         """What identifies this problem in a run database (JSON-ready)."""
@@ -172,11 +214,15 @@ class GaitProblem(Problem):
     max_slip_mm: float | None = None
     #: The servo model (an identified one from `gaitopt sysid`, or the datasheet defaults).
     servo: ServoParams = field(default_factory=ServoParams)
+    #: Walking required (steps, time in the air, clearance, slip); None: the paper's Eq. 11-14 alone.
+    walking: WalkingConstraints | None = None
     responses: tuple = GAIT_RESPONSES
 
     def __post_init__(self):
         if isinstance(self.space, dict):  # a stored run's space
             object.__setattr__(self, "space", GaitSpace(**self.space))
+        if isinstance(self.walking, dict):
+            object.__setattr__(self, "walking", WalkingConstraints(**self.walking))
         # A widened gait space with the paper's 16 bounds: its extras take their defaults.
         space = self.space
         if len(self.lower) == len(DEFAULT_BOUNDS) < space.dim:
@@ -203,13 +249,22 @@ class GaitProblem(Problem):
         """
         return np.clip(self.space.sole_flat(X), self.lower, self.upper)
 
+    def prior_centre(self) -> np.ndarray | None:
+        """Where the prior designs are drawn (optimizers.initial), problem units: the documented
+        default gait, which steps (9 steps, its feet in the air 59 % of the periodic part), when
+        walking is required; None (the centre of the bounds) otherwise."""
+        if self.walking is None:
+            return None
+        return np.clip(self.space.widen(DEFAULT_GAIT), self.lower, self.upper)
+
     def simulator(self) -> WalkSimulator:
         """This process's simulator for the problem's foot, settings, servo model and design space."""
         return simulator_for(self.foot, self.settings, self.servo, self.space)
 
     def single_walk(self) -> "GaitProblem":
         """This problem scored on one walk at a time (a robust problem's per-walk constraints)."""
-        return GaitProblem(**{f.name: getattr(self, f.name) for f in dataclasses.fields(GaitProblem)})
+        return GaitProblem(**{f.name: getattr(self, f.name) for f in dataclasses.fields(GaitProblem)
+                              if f.name != "responses"})
 
     def with_settings(self, settings: SimSettings) -> "GaitProblem":
         """The same problem (foot, servo, space, constraints) walked under other physics."""
@@ -225,7 +280,11 @@ class GaitProblem(Problem):
         v = violations(metrics["lateral_mm"], metrics["yaw_deg"], metrics["com_height_mm"], metrics["samples"],
                        metrics.get("slip_mm", 0.0), self.max_slip_mm,
                        com_height_min_mm(metrics["start_com_height_mm"]))
-        return float(v.sum())
+        p = float(v.sum())
+        if self.walking is not None:
+            p += float(self.walking.violations(metrics["steps"], metrics["air_fraction"], metrics["clearance_mm"],
+                                               metrics["slip_mm"], metrics["forward_mm"]).sum())
+        return p
 
     def score(self, metrics: dict) -> dict:
         """A walk's metrics with completion (N / 240), penalty, objective F and feasible added."""
@@ -259,7 +318,7 @@ class GaitProblem(Problem):
                 raise
             return [evaluate_task(self, x) for x in xs]
         share = (time.perf_counter() - start) / max(len(xs), 1)
-        return [{**r, "walks": 1, "status": "ok", "wall_s": share} for r in runs]
+        return [{**r, "n_walks": 1, "status": "ok", "wall_s": share} for r in runs]
 
     def objective_from_responses(self, responses: np.ndarray) -> np.ndarray:
         r = np.asarray(responses, dtype=float)
@@ -272,17 +331,19 @@ class GaitProblem(Problem):
         return {"kind": "gait", "foot": self.foot, "settings": dataclasses.asdict(self.settings),
                 "space": dataclasses.asdict(self.space),
                 "lower": list(self.lower), "upper": list(self.upper), "gamma": self.gamma,
-                "max_slip_mm": self.max_slip_mm, "servo": dataclasses.asdict(self.servo)}
+                "max_slip_mm": self.max_slip_mm, "servo": dataclasses.asdict(self.servo),
+                "walking": dataclasses.asdict(self.walking) if self.walking else None}
 
 
 def robust_score(penalties, forwards_mm, walks: int, quantile: float, chance: float) -> dict:
     """The robust score of one design from its walks (pure; walks not run count as its first walk).
 
     penalties, forwards_mm: the P and Z_f of the walks that were run, nominal first. A racing
-    candidate whose nominal walk was infeasible has one; the walks it skipped are taken to be as
-    bad as that one. Chance constraint: the m = ceil(chance * walks) smallest penalties must be 0;
-    its penalty is their mean (0 exactly when at least m of the walks are feasible, and the
-    nominal P when every walk is). Objective: F = -quantile(Z_f) + GAMMA * P_chance.
+    candidate that was stopped has fewer than `walks`; the walks it skipped are taken to be as
+    bad as its nominal walk. Chance constraint: the m = ceil(chance * walks) smallest penalties
+    must be 0; its penalty is their mean (0 exactly when at least m of the walks are feasible,
+    and the nominal P when every walk is). Objective: F = -quantile(Z_f) + GAMMA * P_chance.
+    Feasible: the chance constraint holds and every one of the `walks` was run.
     """
     p = np.asarray(penalties, dtype=float)
     z = np.asarray(forwards_mm, dtype=float)
@@ -291,79 +352,152 @@ def robust_score(penalties, forwards_mm, walks: int, quantile: float, chance: fl
     chance_penalty = float(np.sort(full)[:m].mean())
     forward_q = float(np.quantile(z, quantile, method="inverted_cdf")) if len(z) else 0.0
     return {"forward_q_mm": forward_q, "chance_penalty": chance_penalty,
-            "feasible_rate": float(np.mean(full == 0.0)), "walks": int(len(p)),
-            "objective": float(penalised_objective(forward_q, chance_penalty)), "feasible": chance_penalty == 0.0}
+            "walks_feasible_share": float(np.mean(p == 0.0)) if len(p) else 0.0, "n_walks": int(len(p)),
+            "objective": float(penalised_objective(forward_q, chance_penalty)),
+            "feasible": chance_penalty == 0.0 and len(p) == walks}
+
+
+def optimistic_objective(penalties, forwards_mm, walks: int, quantile: float, chance: float) -> float:
+    """The best F a candidate could still reach: its walks not yet run feasible and at its largest Z_f."""
+    p = np.asarray(penalties, dtype=float)
+    z = np.asarray(forwards_mm, dtype=float)
+    left = walks - len(p)
+    return robust_score(np.concatenate([p, np.zeros(left)]), np.concatenate([z, np.full(left, z.max())]),
+                        walks, quantile, chance)["objective"]
 
 
 #: Responses the surrogate models for the robust problem: it predicts the robust score itself.
 ROBUST_RESPONSES = ("forward_q_mm", "chance_penalty")
+#: The key of the hold-out draws' stream: never a batch number, so no candidate was searched on them.
+HOLDOUT_STREAM = 1
+
+
+def stream_seed(perturbation_seed: int, *key: int) -> int:
+    """A 32-bit seed of its own for each stream of draws (a batch's, the hold-out's) of a run."""
+    return int(np.random.SeedSequence([int(perturbation_seed), *map(int, key)]).generate_state(1)[0])
 
 
 @dataclass(frozen=True)
 class RobustGaitProblem(GaitProblem):
     """The default problem of `gaitopt optimize`: a low quantile of Z_f over K walks, under a chance constraint.
 
-    Each candidate is walked K times under common random numbers: the nominal walk first, then
-    K - 1 perturbations drawn once from `perturbation_seed` (simulation.perturbations' distribution,
-    the one `gaitopt verify` uses) and shared by every candidate and every resume. Score
-    (`robust_score`): maximise the `quantile` of Z_f over the walks subject to the constraints
-    (Eq. 11-14, plus slip <= max_slip_ratio * Z_f per walk) holding in at least `chance` of them.
+    Each candidate is walked in stages (`stages`, cumulative walks, K = the last): the nominal walk
+    first, then perturbations drawn from simulation.perturbations' distribution (the one `gaitopt
+    verify` uses). Score (`robust_score`): maximise the `quantile` of Z_f over the K walks subject
+    to the constraints (Eq. 11-14 and, when `walking` is set, walking required) holding in at
+    least `chance` of them.
 
-    Racing: a candidate whose nominal walk is infeasible is not walked further (it cannot be
-    feasible in all but the 20 % of walks that chance allows without wasting the budget on it);
-    metrics["walks"] says how many walks it cost, and the budget counts exactly those.
+    Draws: the evaluator tells each batch its number (`for_batch`), and the batch's candidates share
+    fresh draws of their own (common random numbers within a batch, new ones for every batch, so a
+    search cannot fit them). Without a batch number (a problem used on its own), every candidate
+    shares the draws of `perturbation_seed`.
+
+    Racing in stages: a candidate goes on to the next stage only while it can still beat the
+    incumbent (the best feasible F of the batches before, `for_batch`): after its nominal walk,
+    only if that walk is feasible; after each later stage, only if its `optimistic_objective`
+    (every walk still to run feasible, at its largest Z_f so far) is below the incumbent's F. So a
+    candidate that becomes the best has run all K walks, and every other one stops as soon as it
+    cannot win. metrics["n_walks"] says how many walks it cost, and the budget counts exactly those.
     """
 
-    walks_per_evaluation: int = 5
+    #: Cumulative walks per stage: 1 nominal, then up to 4, then up to 16 (K = 16).
+    stages: tuple = (1, 4, 16)
     quantile: float = 0.2
     chance: float = 0.8
-    #: Per-walk slip limit as a share of that walk's forward distance (None: off).
-    max_slip_ratio: float | None = None
     perturbation_seed: int = 2024
+    #: Fresh draws for every batch (False: every candidate of the run shares the draws of perturbation_seed).
+    fresh_draws: bool = True
+    #: The batch these candidates were admitted in (set by the evaluator); None: the run-wide draws.
+    batch: int | None = None
+    #: The F to beat (set by the evaluator): a candidate stops when it can no longer reach it.
+    incumbent: float = math.inf
     responses: tuple = ROBUST_RESPONSES
 
-    def perturbations(self) -> list:
-        """The K - 1 perturbations of every candidate's walks after the nominal one."""
-        model = self.simulator().model
-        return draw_perturbations(self.walks_per_evaluation - 1, model.nbody, model.nu, self.perturbation_seed)
+    def __post_init__(self):
+        super().__post_init__()
+        stages = tuple(int(k) for k in self.stages)
+        if not stages or stages[0] != 1 or any(b <= a for a, b in zip(stages, stages[1:])):
+            raise ValueError(f"stages: {list(self.stages)} must start at 1 and grow (cumulative walks, e.g. 1 4 16)")
+        object.__setattr__(self, "stages", stages)
 
-    def penalty(self, metrics: dict) -> float:
-        p = super().penalty(metrics)
-        if self.max_slip_ratio is not None:
-            p += max(metrics["slip_mm"] - self.max_slip_ratio * max(metrics["forward_mm"], 0.0), 0.0)
-        return float(p)
+    @property
+    def walks_per_evaluation(self) -> int:
+        """K: the walks of a candidate that runs every stage."""
+        return self.stages[-1]
+
+    def for_batch(self, batch: int, incumbent: float) -> "RobustGaitProblem":
+        return replace(self, batch=int(batch) if self.fresh_draws else None, incumbent=float(incumbent))
+
+    def perturbations(self) -> list:
+        """The K - 1 perturbations of this batch's candidates after their nominal walk."""
+        seed = self.perturbation_seed if self.batch is None else stream_seed(self.perturbation_seed, 0, self.batch)
+        return self._draws(self.walks_per_evaluation - 1, seed)
+
+    def holdout_perturbations(self, n: int) -> list:
+        """n draws of a stream that no batch of the search uses (the final choice among the top candidates)."""
+        return self._draws(n, stream_seed(self.perturbation_seed, HOLDOUT_STREAM))
+
+    def _draws(self, n: int, seed: int) -> list:
+        model = self.simulator().model
+        return draw_perturbations(n, model.nbody, model.nu, seed)
+
+    def continues(self, walks: list[dict]) -> bool:
+        """Whether a candidate with these walks (nominal first) goes on to its next stage."""
+        if not walks[0]["feasible"]:
+            return False
+        if not math.isfinite(self.incumbent):
+            return True
+        return optimistic_objective([w["penalty"] for w in walks], [w["forward_mm"] for w in walks],
+                                    self.walks_per_evaluation, self.quantile, self.chance) < self.incumbent
 
     def evaluate_batch(self, xs, nthread: int = 1) -> list[dict]:
-        """Nominal walks of every design in one batch, then the perturbed walks of those still feasible."""
+        """Every candidate's nominal walk in one batch, then each stage's perturbed walks of those still racing."""
         start = time.perf_counter()
         xs = [np.asarray(x, dtype=float) for x in xs]
         sim = self.simulator()
         try:
-            nominal = self.score_walks(sim.walk_batch(xs, nthread=nthread))
-            racing = [i for i, r in enumerate(nominal) if r["feasible"]]
+            runs = [[r] for r in self.score_walks(sim.walk_batch(xs, nthread=nthread))]
             perturbations = self.perturbations()
-            designs = [xs[i] for i in racing for _ in perturbations]
-            perturbed = self.score_walks(sim.walk_batch(designs, nthread=nthread,
-                                                        perturbations=perturbations * len(racing)))
+            for done, end in zip(self.stages, self.stages[1:]):
+                racing = [i for i, r in enumerate(runs) if len(r) == done and self.continues(r)]
+                if not racing:
+                    break
+                stage = perturbations[done - 1 : end - 1]
+                walked = self.score_walks(sim.walk_batch([xs[i] for i in racing for _ in stage], nthread=nthread,
+                                                         perturbations=stage * len(racing)))
+                for j, i in enumerate(racing):
+                    runs[i] += walked[j * len(stage) : (j + 1) * len(stage)]
         except Exception:  # noqa: BLE001 - find the design at fault: each alone, failures recorded
             if len(xs) == 1:
                 raise
             return [evaluate_task(self, x) for x in xs]
         share = (time.perf_counter() - start) / max(len(xs), 1)
-        k = len(perturbations)
         out = []
-        for i, r in enumerate(nominal):
-            runs = [r]
-            if i in racing:
-                j = racing.index(i)
-                runs += perturbed[j * k : (j + 1) * k]
-            score = robust_score([w["penalty"] for w in runs], [w["forward_mm"] for w in runs],
+        for walks in runs:
+            r = walks[0]
+            score = robust_score([w["penalty"] for w in walks], [w["forward_mm"] for w in walks],
                                  self.walks_per_evaluation, self.quantile, self.chance)
             out.append({**r, "nominal_objective": r["objective"], "nominal_feasible": r["feasible"],
                         "nominal_penalty": r["penalty"], **score,
                         "penalty": score["chance_penalty"], "status": "ok", "wall_s": share,
-                        "walk_forward_mm": [w["forward_mm"] for w in runs],
-                        "walk_feasible": [w["feasible"] for w in runs]})
+                        "walk_forward_mm": [w["forward_mm"] for w in walks],
+                        "walk_feasible": [w["feasible"] for w in walks],
+                        "walk_slip_mm": [w["slip_mm"] for w in walks],
+                        "walk_steps": [w["steps"] for w in walks]})
+        return out
+
+    def holdout_scores(self, xs, n_draws: int, nthread: int = 1) -> list[dict]:
+        """Robust scores of designs on `n_draws` hold-out draws plus the nominal walk (no racing), in order."""
+        xs = [np.asarray(x, dtype=float) for x in xs]
+        draws = [None] + self.holdout_perturbations(n_draws)
+        walked = self.score_walks(self.simulator().walk_batch([x for x in xs for _ in draws], nthread=nthread,
+                                                              perturbations=draws * len(xs)))
+        out = []
+        for i in range(len(xs)):
+            walks = walked[i * len(draws) : (i + 1) * len(draws)]
+            out.append({**robust_score([w["penalty"] for w in walks], [w["forward_mm"] for w in walks], len(draws),
+                                       self.quantile, self.chance),
+                        "nominal": {k: v for k, v in walks[0].items() if isinstance(v, (int, float, bool, str))}})
         return out
 
     def objective_from_responses(self, responses: np.ndarray) -> np.ndarray:
@@ -371,9 +505,8 @@ class RobustGaitProblem(GaitProblem):
         return penalised_objective(r[:, 0], np.maximum(r[:, 1], 0.0), self.gamma)
 
     def key(self) -> dict:
-        return {**super().key(), "walks_per_evaluation": self.walks_per_evaluation, "robust_quantile": self.quantile,
-                "chance": self.chance, "max_slip_ratio": self.max_slip_ratio,
-                "perturbation_seed": self.perturbation_seed}
+        return {**super().key(), "stages": list(self.stages), "robust_quantile": self.quantile,
+                "chance": self.chance, "perturbation_seed": self.perturbation_seed, "fresh_draws": self.fresh_draws}
 
 
 def evaluate_task(problem: Problem, x) -> dict:
@@ -382,8 +515,9 @@ def evaluate_task(problem: Problem, x) -> dict:
     try:
         out = problem.evaluate(np.asarray(x, dtype=float))
         out["status"] = "ok"
-    except Exception as exc:  # noqa: BLE001 - any failure of one simulation is recorded, the run goes on
+    except Exception as exc:  # noqa: BLE001 - any failure of one evaluation is recorded, the run goes on
         out = {"status": "failed", "objective": float("inf"), "feasible": False,
+               "n_walks": int(problem.walks_per_evaluation),  # it may have run them all: counted at full cost
                "error": f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}"}
     out["wall_s"] = time.perf_counter() - start
     return out

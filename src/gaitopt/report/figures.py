@@ -82,14 +82,14 @@ def convergence_figure(runset) -> Figure:
         label = f"{run.label}: {len(run.rows)} simulations, {n_feasible} feasible"
         finite = np.isfinite(h["objective"])
         if finite.any():
-            ax_f.step(h["simulations"][finite], h["objective"][finite], where="post", color=colour, lw=1.6, label=label)
-            ax_z.step(h["simulations"][finite], h["forward_mm"][finite], where="post", color=colour, lw=1.6,
+            ax_f.step(h["n_walks"][finite], h["objective"][finite], where="post", color=colour, lw=1.6, label=label)
+            ax_z.step(h["n_walks"][finite], h["forward_mm"][finite], where="post", color=colour, lw=1.6,
                       label=f"{run.label}: best feasible design")
         else:
             ax_f.plot([], [], color=colour, lw=1.6, label=label + " (no feasible design yet)")
         z_all = np.array([r.metrics.get("forward_mm", np.nan) if r.status == "ok" else np.nan for r in run.rows], float)
         feas = np.array([r.status == "ok" and r.feasible for r in run.rows])
-        n = h["simulations"]
+        n = h["n_walks"]
         ax_z.scatter(n[~feas], z_all[~feas], s=6, color=colour, alpha=0.18, lw=0)
         ax_z.scatter(n[feas], z_all[feas], s=10, color=colour, alpha=0.7, lw=0)
     ax_f.axhline(-PAPER_FORWARD_MM, color="k", ls="--", lw=1, label=f"paper: F = -Z_f = {-PAPER_FORWARD_MM:.2f} mm")
@@ -98,7 +98,7 @@ def convergence_figure(runset) -> Figure:
     ax_f.set_title("Fig. 5  Convergence: best feasible objective against simulations")
     ax_f.legend(loc="upper right")
     ax_z.set_ylabel("forward distance Z_f, mm")
-    ax_z.set_xlabel("simulations")
+    ax_z.set_xlabel("walks")
     ax_z.set_title("Forward distance of the best feasible design (dots: every simulation, faint = infeasible)")
     rows = [r for run in runset.runs for r in run.rows if r.status == "ok"]
     z_values = [r.metrics.get("forward_mm") for r in rows if r.feasible] or [r.metrics.get("forward_mm") for r in rows]
@@ -302,10 +302,10 @@ def robustness_figure(runset) -> Figure:
     ax_front, ax_hist = fig.subplots(1, 2, width_ratios=(3, 2))
     verify = None
     for k, run in enumerate(runset.runs):
-        rows = [r for r in run.rows if r.status == "ok" and "feasible_rate" in r.metrics]
+        rows = [r for r in run.rows if r.status == "ok" and "walks_feasible_share" in r.metrics]
         if rows:
             z = np.array([r.metrics["forward_mm"] for r in rows], dtype=float)
-            rate = np.array([r.metrics["feasible_rate"] for r in rows], dtype=float)
+            rate = np.array([r.metrics["walks_feasible_share"] for r in rows], dtype=float)
             ax_front.scatter(z, rate, s=10, alpha=0.5, color=f"C{k % 10}", lw=0, label=f"{run.label}: {len(rows)} candidates")
         path = run.directory / "verify.json"
         if verify is None and path.is_file():

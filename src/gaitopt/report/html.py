@@ -173,16 +173,18 @@ def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_W
     except OSError as exc:
         raise InputError(f"run_dir: cannot create '{out}': {exc.strerror}") from None
     timings: dict = {}
-    problem = stored_config(run.config).problem()  # the run's own robot: foot, servo model, physics, space
+    config = stored_config(run.config)
+    problem = config.problem()  # the run's own robot (foot, servo model, space) at the verify setting
     tick = time.perf_counter()
     rec = problem.simulator().walk(row.x)
-    timings["re-simulation (one walk, every step recorded), s"] = time.perf_counter() - tick
+    timings["re-simulation at the verify setting (one walk, every step recorded), s"] = time.perf_counter() - tick
     warnings = []
     replayed = walk_metrics(rec)
+    searched = walk_metrics(config.problem("search").simulator().walk(row.x))  # as the database holds it
     stored_forward = row.metrics.get("forward_mm")
-    if stored_forward is not None and abs(replayed["forward_mm"] - stored_forward) > 1e-6:
-        warnings.append(f"The re-simulated walk goes {replayed['forward_mm']:.3f} mm, the database says "
-                        f"{stored_forward:.3f} mm: the code, the settings or MuJoCo changed since the run.")
+    if stored_forward is not None and abs(searched["forward_mm"] - stored_forward) > 1e-6:
+        warnings.append(f"The design walked again at the search setting goes {searched['forward_mm']:.3f} mm, the "
+                        f"database says {stored_forward:.3f} mm: the code, the settings or MuJoCo changed since the run.")
     if not row.feasible:
         warnings.append("No feasible design in this run yet: the report shows the design with the smallest "
                         "penalized objective.")

@@ -14,12 +14,13 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..problem import ranking
 from ..storage.rundb import DB_NAME, RunDatabase
 
 
 @dataclass
 class RunData:
-    """One run as stored: its directory, facts, and every finished simulation in proposal order."""
+    """One run as stored: its directory, facts, and every finished evaluation in proposal order."""
 
     directory: Path
     info: dict
@@ -43,24 +44,24 @@ class RunData:
         return str(self.config.get("foot", "toed"))
 
     def best(self):
-        """Best feasible row (smallest objective), else the best row of all; None for an empty run."""
-        feasible = [r for r in self.rows if r.status == "ok" and r.feasible]
-        pool = feasible or [r for r in self.rows if r.status == "ok"]
-        return min(pool, key=lambda r: (r.objective, r.seq)) if pool else None
+        """The run's result: the row its hold-out choice picked, else the best row by
+        ranking.rank_key; None for an empty run."""
+        ok = [r for r in self.rows if r.status == "ok"]
+        chosen = ((self.info.get("holdout") or {}).get("chosen") or {}).get("seq")
+        picked = [r for r in ok if r.seq == chosen]
+        return picked[0] if picked else ranking.best(ok)
 
     def history(self) -> dict[str, np.ndarray]:
-        """Per evaluation, with the simulations spent so far (a robust candidate costs its walks):
-        best feasible objective F and forward distance Z_f of that design, mm."""
-        best_f, best_z = math.inf, math.nan
-        objective, forward = [], []
-        for r in self.rows:
-            if r.status == "ok" and r.feasible and r.objective < best_f:
-                best_f = r.objective
-                best_z = float(r.metrics.get("forward_mm", math.nan))
-            objective.append(best_f)
+        """Per evaluation, with the walks spent so far (a robust candidate costs its walks):
+        best feasible objective F (ranking.best_so_far) and forward distance Z_f of that design, mm."""
+        objective = ranking.best_so_far(self.rows)
+        forward, best_z = [], math.nan
+        for k, r in enumerate(self.rows):
+            if k == 0 or objective[k] < objective[k - 1]:
+                best_z = float(r.metrics.get("forward_mm", math.nan)) if math.isfinite(objective[k]) else math.nan
             forward.append(best_z)
-        n = np.cumsum([int(r.metrics.get("walks", 1)) for r in self.rows]) if self.rows else np.zeros(0, dtype=int)
-        return {"simulations": n, "objective": np.array(objective, dtype=float), "forward_mm": np.array(forward)}
+        n = np.cumsum([ranking.n_walks(r.metrics) for r in self.rows]) if self.rows else np.zeros(0, dtype=int)
+        return {"n_walks": n, "objective": objective, "forward_mm": np.array(forward)}
 
 
 @dataclass
@@ -76,7 +77,7 @@ class RunSet:
         candidates = [(run, row) for run, row in candidates if row is not None]
         if not candidates:
             return None, None
-        return min(candidates, key=lambda c: (not c[1].feasible, c[1].objective))
+        return min(candidates, key=lambda c: ranking.rank_key(c[1].feasible, c[1].objective, 0))
 
 
 def find_runs(directory: str | Path) -> RunSet:

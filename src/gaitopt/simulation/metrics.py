@@ -11,6 +11,11 @@ The paper's metrics compare the last sample with the first:
 | Y_f   | com_height_mm    | whole-body CoM height above the floor at the end, mm    |
 | N     | samples          | samples completed before the walk failed (240 = all)   |
 
+Walking (issue 19): `steps` counts landings after at least MIN_AIR_S in the air, both feet;
+`clearance_mm` is the median, over every swing (a foot off the floor for at least MIN_AIR_S), of
+the swing's peak height of the sole point (under the ankle) above where it stood, mm;
+`air_fraction` is the share of the periodic part (0.3-3.3 s) in which a foot is off the floor.
+
 Slip: the RMS speed of the sole material over a foot's contact patch is
 sqrt(|v_cop|^2 + (w_z r_g)^2), v_cop the velocity of the sole at the foot's centre of pressure,
 w_z its twist rate about the vertical and r_g the radius of gyration of the foot's outline
@@ -23,8 +28,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from ..gait.functions import START_S, STOP_S
+
 #: A landing needs this much time in the air before it, s (debounces contact chatter).
 MIN_AIR_S = 0.05
+#: The periodic part of the walk, s (gait.functions: the cycles run from START_S to STOP_S).
+PERIODIC_S = (START_S, STOP_S)
 
 
 def yaw_deg(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -57,6 +66,26 @@ def touchdowns(in_contact: np.ndarray, min_gap_steps: int) -> int:
         else:
             air += 1
     return count
+
+
+def air_phases(in_contact: np.ndarray, min_steps: int) -> list[slice]:
+    """The runs of at least `min_steps` rows in which a foot is off the floor, as row slices."""
+    air = ~np.asarray(in_contact, dtype=bool)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], air.astype(int), [0]])))
+    return [slice(a, b) for a, b in zip(edges[::2], edges[1::2]) if b - a >= min_steps]
+
+
+def swing_clearance_mm(sole_height_m: np.ndarray, in_contact: np.ndarray, min_steps: int) -> list[float]:
+    """Peak height of the sole point above the floor in each swing (air phase of >= min_steps rows), mm."""
+    return [float(np.max(sole_height_m[phase]) * 1e3) for phase in air_phases(in_contact, min_steps)]
+
+
+def air_fraction(in_contact: np.ndarray, time_s: np.ndarray, window_s: tuple) -> float:
+    """Share of the rows within `window_s` (start, stop) in which at least one foot (n, 2) is off the floor."""
+    inside = (time_s >= window_s[0]) & (time_s < window_s[1])
+    if not inside.any():
+        return 0.0
+    return float((~np.asarray(in_contact, dtype=bool)[inside]).any(axis=1).mean())
 
 
 def support_margin_mm(cop_xy: np.ndarray, corners_xy: np.ndarray) -> float:
@@ -133,6 +162,9 @@ def walk_metrics(traj) -> dict:
     duration = end * dt
     air_steps = max(1, round(MIN_AIR_S / dt))
     steps = sum(touchdowns(contact[:, k], air_steps) for k in range(2))
+    # Walking: the swing foot's clearance and the share of the periodic part with a foot in the air.
+    sole_z = traj.sole_pos_m[1 : end + 1, :, 2] - traj.sole_pos_m[0, :, 2]
+    clearances = [c for k in range(2) for c in swing_clearance_mm(sole_z[:, k], contact[:, k], air_steps)]
 
     # Servos: the torque the position loop demands, against the limit it is clipped to.
     legs = traj.index.leg_actuators
@@ -170,6 +202,8 @@ def walk_metrics(traj) -> dict:
         "swing_right_s": float(duration - stance[1]),
         "double_support_fraction": float(contact.all(axis=1).mean()) if walked else 0.0,
         "steps": int(steps),
+        "clearance_mm": float(np.median(clearances)) if clearances else 0.0,
+        "air_fraction": air_fraction(contact, traj.time_s[1 : end + 1], PERIODIC_S) if walked else 0.0,
         "peak_torque_nm": float(demanded.max()),
         "torque_ratio": float(ratio.max()),
         "saturated_s": float(saturated[1:].sum() * dt) if walked else 0.0,
