@@ -18,10 +18,11 @@ step; between chunks, walks that have ended leave the batch:
   finite. N is the samples completed before it.
 
 With a gyro stabilizer (gait.space, `stabilizer = "gyro"`) the batch steps one controller period
-(gait.space.STABILIZER_PERIOD_S) at a time: before each period, the torso gyro reading at the end
-of the period before (plus the walk's gyro offset), times the walk's gains, is added to its hip and
-ankle commands for one period, starting one servo delay later (clipped to the joint ranges). The
-trajectory records the commands applied.
+(gait.space.STABILIZER_PERIOD_S) at a time and calls the controller (simulation.controllers,
+`GyroStabilizer.apply`) before each: the torso gyro reading at the end of the period before (plus
+the walk's gyro offset), times the walk's gains, is added to its hip and ankle commands for one
+period, starting one servo delay later (clipped to the joint ranges). The trajectory records the
+commands applied.
 
 The batch's state rows carry the solver's warm start, so a chunked walk is bit-identical to an
 unchunked one, and a walk gives the same numbers alone or in a batch, on any thread count.
@@ -37,10 +38,11 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
-from ..gait.space import PAPER_SPACE, STABILIZER_PERIOD_S, GaitSpace
+from ..gait.space import PAPER_SPACE, GaitSpace
 from ..robot import load_model, robot_params
 from ..robot.mjcf import fixed_pose_deg
 from ..robot.parameters import RobotParams
+from .controllers import GyroStabilizer
 from .metrics import tilt_deg
 from .names import ModelIndex
 from .perturbations import NOMINAL, Perturbation, model_fields, perturbed_controls, push_forces
@@ -186,10 +188,11 @@ class WalkSimulator:
         if controls.shape[2] > self.model.nu:
             spec = spec | mujoco.mjtState.mjSTATE_XFRC_APPLIED
         s = self.settings
-        gains = self._gyro_gains(xs, ok)
+        controller = GyroStabilizer.for_batch(self.space, xs, ok, perturbations, self.params.servo.delay_s,
+                                              s.timestep_s, self.index, self.model.actuator_ctrlrange, self.n_steps)
         chunk_steps = CHUNK_SAMPLES * s.steps_per_sample
-        if gains is not None:
-            chunk_steps = max(1, round(STABILIZER_PERIOD_S / s.timestep_s))
+        if controller is not None:
+            chunk_steps = controller.steps_per_period(s.timestep_s)
         end_row = np.zeros(n, dtype=int)
         samples = np.zeros(n, dtype=int)
         failure = ["non-finite design vector" if not good else "" for good in ok]
@@ -197,9 +200,8 @@ class WalkSimulator:
         step = 0
         while len(alive) and step < self.n_steps:
             k = min(chunk_steps, self.n_steps - step)
-            if gains is not None:
-                self._stabilize(controls, alive, step, k, gains, records["sensordata"][-1][alive, -1],
-                                [perturbations[i] for i in alive])
+            if controller is not None:
+                controller.apply(controls, alive, step, k, records["sensordata"][-1][alive, -1])
             out = b.rollout(k, controls[alive, step : step + k], control_spec=int(spec), record=_RECORD, ids=alive)
             for name in _RECORD:
                 full = np.zeros((n, k) + out[name].shape[2:])
@@ -230,42 +232,6 @@ class WalkSimulator:
                 sensordata=arrays["sensordata"][i, :rows], samples=int(samples[i]), failure=failure[i],
                 total_mass_kg=self.total_mass_kg, x=xs[i], wall_s=elapsed))
         return out
-
-    def _gyro_gains(self, xs, ok) -> np.ndarray | None:
-        """(n, 4) stabilizer gains of the walks, s (zeros for a walk without a design); None: open loop."""
-        space = self.space
-        if space.stabilizer != "gyro" or xs is None or not any(len(x) == space.dim for x in xs):
-            return None
-        return np.array([space.gyro_gains_s(x) if good and len(x) == space.dim else np.zeros(4)
-                         for x, good in zip(xs, ok)])
-
-    def _stabilize(self, controls, alive, step: int, k: int, gains, sensordata_now, perturbations) -> None:
-        """Write the gyro feedback of the reading at `step` into the command rows it will act on (in place).
-
-        Rates in the torso (IMU site) frame, deg/s, plus each walk's gyro offset: roll about x
-        (forward), pitch about y (left). The correction reaches the servos after the walk's servo
-        delay (the perturbation's plus the servo model's), for the k steps of one controller period;
-        the steps before the first correction arrives get none. Each gain moves both legs' joints of
-        its group by the same angle (the legs share the direction of a hip or ankle joint,
-        gait.functions' convention). Every row gets one correction, clipped to the joint range.
-        """
-        rate_deg_s = np.degrees(self.index.columns(sensordata_now, "torso_gyro"))
-        for j, p in enumerate(perturbations):
-            if p.gyro_bias_deg_s:
-                rate_deg_s[j] = rate_deg_s[j] + np.asarray(p.gyro_bias_deg_s)
-        roll, pitch = rate_deg_s[:, 0], rate_deg_s[:, 1]
-        g = gains[alive]
-        delta_deg = np.zeros((len(alive), self.model.nu))
-        legs = self.index.leg_actuators.reshape(2, 5)  # per leg: hip roll, hip pitch, knee, ankle pitch, ankle roll
-        for column, value in ((1, g[:, 0] * pitch), (3, g[:, 1] * pitch), (0, g[:, 2] * roll), (4, g[:, 3] * roll)):
-            delta_deg[:, legs[:, column]] = value[:, None]
-        for j, (i, p) in enumerate(zip(alive, perturbations)):
-            first = step + round((p.servo_delay_s + self.params.servo.delay_s) / self.settings.timestep_s)
-            if first >= self.n_steps:
-                continue
-            rows = slice(first, min(first + k, self.n_steps))
-            controls[i, rows, : self.model.nu] = self._clip(controls[i, rows, : self.model.nu]
-                                                            + np.radians(delta_deg[j]))
 
     def _control_rows(self, ctrls, ok, perturbations) -> np.ndarray:
         """(n, n_steps, ncontrol) rows for the batch: commands, and pushes when any walk has one."""
