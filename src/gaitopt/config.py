@@ -25,8 +25,9 @@ from .optimizers.surrogate import SurrogateOptions
 from .problem.defaults import DEFAULT_BOUNDS
 from .problem.problem import WalkingConstraints
 from .robot.model import FOOT_NAMES
-from .robot.parameters import ServoParams
+from .robot.parameters import SERVO_RANGES, ServoParams
 from .simulation.settings import CONES, INTEGRATORS, JACOBIANS, SOLVERS, SimSettings
+from .simulation.settings import RANGES as SIM_RANGES
 
 #: Default walk budget of `gaitopt optimize` (chosen so the demo fits in minutes on 2 cores).
 DEFAULT_BUDGET = 600
@@ -173,12 +174,12 @@ RANGES = {
     "walking.max_slip_ratio": (0.0, 10.0),
     "robust.perturbation_seed": (0, 2**32 - 1),
     "simulation.timestep_s": (1e-5, 0.005),
-    "simulation.floor_friction": (1e-3, 3.0),
+    "simulation.floor_friction": SIM_RANGES["floor_friction"],
     "simulation.iterations": (1, 1000),
     "simulation.impratio": (1.0, 1000.0),
     "simulation.tolerance": (0.0, 1e-2),
     "simulation.noslip_iterations": (0, 1000),
-    "simulation.torsional_friction_m": (0.0, 0.1),
+    "simulation.torsional_friction_m": SIM_RANGES["torsional_friction_m"],
     "simulation.condim": (1, 6),
     "simulation.solref[0]": (1e-4, 1.0),
     "simulation.solref[1]": (0.01, 10.0),
@@ -223,13 +224,7 @@ RANGES = {
     "optuna_gp.batch_size": (1, 4096),
     "optuna_gp.n_startup_trials": (0, MAX_BUDGET),
     "nevergrad.batch_size": (1, 4096),
-    "servo.torque_limit_nm": (0.01, 100.0),
-    "servo.speed_limit_rad_s": (0.01, 1000.0),
-    "servo.kp_nm_per_rad": (0.01, 1e4),
-    "servo.kv_nms_per_rad": (0.0, 100.0),
-    "servo.armature_kgm2": (0.0, 1.0),
-    "servo.frictionloss_nm": (0.0, 10.0),
-    "servo.delay_s": (0.0, 0.5),
+    **{f"servo.{name}": allowed for name, allowed in SERVO_RANGES.items()},
     "verify.draws": (0, 100000),
     "verify.seed": (0, 2**32 - 1),
 }

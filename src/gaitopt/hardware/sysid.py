@@ -1,6 +1,6 @@
 """Servo identification: fit the simulator's servo model to a logged response of one real servo.
 
-The model (src/gaitopt/robot/mjcf.py, `ServoParams`): torque = clip(kp * error, +-1.373 N*m)
+The model (robot.mjcf.servo_class, `ServoParams`): torque = clip(kp * error, +-1.373 N*m)
 - kv * speed, on a joint with armature and friction loss; the command reaches the servo
 `delay_s` late. This module fits kp (`kp_nm_per_rad`), kv (`kv_nms_per_rad`), armature
 (`armature_kgm2`), friction loss (`frictionloss_nm`) and the delay (`delay_s`); the torque
@@ -59,6 +59,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -68,17 +69,13 @@ from mujoco import rollout
 from scipy.optimize import least_squares
 
 from ..errors import InputError, read_user_file, read_user_toml
-from ..robot.parameters import SERVO_TORQUE_LIMIT_NM, ServoParams
+from ..robot.mjcf import servo_class
+from ..robot.parameters import SERVO_RANGES, ServoParams
 
-#: Fitted fields of ServoParams, with the range a servo.toml may give (units in the names).
+#: Fitted fields of ServoParams (units in the names).
 FIT_FIELDS = ("kp_nm_per_rad", "kv_nms_per_rad", "armature_kgm2", "frictionloss_nm")
-OVERRIDE_RANGES = {
-    "kp_nm_per_rad": (0.1, 1000.0),
-    "kv_nms_per_rad": (0.0, 10.0),
-    "armature_kgm2": (0.0, 0.1),
-    "frictionloss_nm": (0.0, SERVO_TORQUE_LIMIT_NM),
-    "delay_s": (0.0, 0.2),
-}
+#: The fields a servo.toml may give, with their allowed ranges (robot.parameters.SERVO_RANGES).
+OVERRIDE_RANGES = {name: SERVO_RANGES[name] for name in FIT_FIELDS + ("delay_s",)}
 #: Rig time step, s.
 RIG_TIMESTEP_S = 0.001
 #: Largest delay searched, s.
@@ -116,24 +113,20 @@ class SysidResult:
 
 
 def rig_xml(params: ServoParams, load_inertia_kgm2: float, timestep_s: float = RIG_TIMESTEP_S) -> str:
-    """MJCF of the single-servo rig: one hinge (z axis, no gravity) driving the load inertia."""
+    """MJCF of the single-servo rig: one hinge (z axis, no gravity) driving the load inertia; the
+    servo's joint and actuator are the walk model's (robot.mjcf.servo_class)."""
     inertia = max(load_inertia_kgm2, 1e-9)
-    return f"""<mujoco model="servo_rig">
-  <compiler angle="radian"/>
-  <option timestep="{timestep_s}" integrator="RK4" gravity="0 0 0"/>
-  <worldbody>
-    <body name="load">
-      <joint name="servo" type="hinge" axis="0 0 1" range="{-_RANGE_RAD} {_RANGE_RAD}" limited="true"
-             armature="{params.armature_kgm2}" damping="{params.kv_nms_per_rad}"
-             frictionloss="{params.frictionloss_nm}"/>
-      <inertial pos="0 0 0" mass="0.1" diaginertia="{inertia} {inertia} {inertia}"/>
-    </body>
-  </worldbody>
-  <actuator>
-    <position name="servo" joint="servo" kp="{params.kp_nm_per_rad}" ctrlrange="{-_RANGE_RAD} {_RANGE_RAD}"
-              forcelimited="true" forcerange="{-params.torque_limit_nm} {params.torque_limit_nm}"/>
-  </actuator>
-</mujoco>"""
+    root = ET.Element("mujoco", model="servo_rig")
+    ET.SubElement(root, "compiler", angle="radian")
+    ET.SubElement(root, "option", timestep=repr(float(timestep_s)), integrator="RK4", gravity="0 0 0")
+    servo_class(ET.SubElement(root, "default"), params, "servo")
+    body = ET.SubElement(ET.SubElement(root, "worldbody"), "body", name="load")
+    span = f"{-_RANGE_RAD!r} {_RANGE_RAD!r}"
+    ET.SubElement(body, "joint", {"name": "servo", "class": "servo", "axis": "0 0 1", "range": span})
+    ET.SubElement(body, "inertial", pos="0 0 0", mass="0.1", diaginertia=f"{inertia!r} {inertia!r} {inertia!r}")
+    ET.SubElement(ET.SubElement(root, "actuator"), "position",
+                  {"name": "servo", "class": "servo", "joint": "servo", "ctrlrange": span})
+    return ET.tostring(root, encoding="unicode")
 
 
 class ServoRig:

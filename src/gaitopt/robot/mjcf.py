@@ -4,7 +4,7 @@
 sensors a walk reads; both carry the `home` keyframe (standing straight). Frames: x forward,
 y left, z up; the sole touches z = 0 in the `home` pose.
 
-Joint sign convention (positive = flexion, as DESIGN.md section 4):
+Joint sign convention (positive = flexion, as in gait.functions):
 - hip_pitch and ankle_pitch turn about -y, knee_pitch about +y, so the crouch pose
   (hip 15, knee 30, ankle 15 deg) keeps the sole parallel to the ground;
 - hip_roll and ankle_roll of both legs turn about +x (body frame, not mirrored): equal hip roll
@@ -16,13 +16,17 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
-from .parameters import ARM_JOINTS, LEG_JOINTS, SIDES, FootParams, RobotParams
+from .parameters import (ARM_JOINTS, FLOOR_FRICTION, LEG_JOINTS, SIDES, TORSIONAL_FRICTION_M, FootParams, RobotParams,
+                         ServoParams)
 
 #: Contact-type bits: floor = 1; body geoms touch only the floor; each foot also touches the other foot.
 _FLOOR_BITS = (1, 1)
 _BODY_BITS = (1, 0)
 _FOOT_BITS = {"left": (1 | 2, 4), "right": (1 | 4, 2)}
 _SIDE_SIGN = {"left": 1.0, "right": -1.0}
+#: Sole and floor friction: sliding (-), torsional (m), rolling (m, MuJoCo's default); the first two
+#: are the nominal floor's, which a walk's setting overwrites (simulation.settings.apply_settings).
+_CONTACT_FRICTION = (FLOOR_FRICTION, TORSIONAL_FRICTION_M, 0.0001)
 
 
 def _fmt(*values: float) -> str:
@@ -54,23 +58,31 @@ def _visual_and_collision(body, pos, half, material: str, name: str | None = Non
     _box(body, cls, pos, half, name=name, contype=str(contype), conaffinity=str(conaffinity))
 
 
+def servo_class(parent: ET.Element, s: ServoParams, name: str) -> ET.Element:
+    """A default class `name` under `parent` for the servo's joint and position actuator: the one
+    writer of the servo model (the walk model's joints and hardware.sysid's rig both use it).
+
+    DC-servo model: torque = clip(kp * error, +-limit) - kv * speed. The clipped term is the position
+    actuator; the back-EMF slope kv is joint damping (integrated implicitly). Stall torque is then the
+    limit and no-load speed is limit / kv, as the servo's datasheet gives.
+    """
+    cls = ET.SubElement(parent, "default", {"class": name})
+    ET.SubElement(cls, "joint", type="hinge", armature=_fmt(s.armature_kgm2), frictionloss=_fmt(s.frictionloss_nm),
+                  damping=_fmt(s.kv_nms_per_rad), limited="true")
+    ET.SubElement(cls, "position", kp=_fmt(s.kp_nm_per_rad), forcerange=_fmt(-s.torque_limit_nm, s.torque_limit_nm),
+                  forcelimited="true", ctrllimited="true")
+    return cls
+
+
 def _defaults(root: ET.Element, p: RobotParams) -> None:
     default = ET.SubElement(root, "default")
-    main = ET.SubElement(default, "default", {"class": "khr3hv"})
-    s = p.servo
-    # DC-servo model: torque = clip(kp * error, +-limit) - kv * speed. The clipped term is the position
-    # actuator; the back-EMF slope kv is joint damping (integrated implicitly). Stall torque is then the
-    # limit and no-load speed is limit / kv, as the servo's datasheet gives.
-    ET.SubElement(main, "joint", type="hinge", armature=_fmt(s.armature_kgm2), frictionloss=_fmt(s.frictionloss_nm),
-                  damping=_fmt(s.kv_nms_per_rad), limited="true")
-    ET.SubElement(main, "position", kp=_fmt(s.kp_nm_per_rad), forcerange=_fmt(-s.torque_limit_nm, s.torque_limit_nm),
-                  forcelimited="true", ctrllimited="true")
+    main = servo_class(default, p.servo, "khr3hv")
     visual = ET.SubElement(main, "default", {"class": "visual"})
     ET.SubElement(visual, "geom", contype="0", conaffinity="0", group="2", density="0")
     collision = ET.SubElement(main, "default", {"class": "collision"})
     ET.SubElement(collision, "geom", group="3", density="0", rgba="0.8 0.2 0.2 0.4")
     sole = ET.SubElement(collision, "default", {"class": "sole"})
-    ET.SubElement(sole, "geom", friction="0.8 0.005 0.0001", condim="3", priority="1")
+    ET.SubElement(sole, "geom", friction=_fmt(*_CONTACT_FRICTION), condim="3", priority="1")
     f = p.foot
     toe = ET.SubElement(main, "default", {"class": "toe"})
     ET.SubElement(toe, "joint", axis="0 -1 0", range=_fmt(*f.toe_range_deg), armature=_fmt(f.toe_armature_kgm2),
@@ -278,7 +290,8 @@ def scene_element(p: RobotParams, model_name: str = "khr3hv_scene") -> ET.Elemen
                   rgb2="0.95 0.95 0.98", width="256", height="256")
     world = root.find("worldbody")
     floor = ET.Element("geom", name="floor", type="plane", size="0 0 0.05", material="floor",
-                       contype=str(_FLOOR_BITS[0]), conaffinity=str(_FLOOR_BITS[1]), friction="0.8 0.005 0.0001")
+                       contype=str(_FLOOR_BITS[0]), conaffinity=str(_FLOOR_BITS[1]),
+                       friction=_fmt(*_CONTACT_FRICTION))
     world.insert(0, floor)
     world.insert(0, ET.Element("light", name="sun", pos="0.5 -0.5 1.5", dir="-0.3 0.3 -1", directional="true",
                                castshadow="true"))

@@ -4,7 +4,8 @@ Lengths in metres, masses in kg, angles in degrees, torques in N*m (SI inside th
 
 Where the numbers come from:
 - link lengths, total mass, height, servo torque and speed: the manufacturer's published
-  KHR-3HV and KRS-2552RHV specifications, as collected in the project's DESIGN.md section 2;
+  KHR-3HV and KRS-2552RHV specifications (KHR-3HV: 17 servos, 1.46-1.5 kg, about 401 mm tall;
+  KRS-2552RHV: 14.0 kgf*cm, 0.14 s per 60 deg at 10.8 V);
 - servo mass: KRS-2552RHV datasheet, 41.5 g per servo; every link carries the servos mounted
   on it (the servo case sits on the link nearer the torso, its horn drives the next link);
 - brackets, shells, battery and controller: estimates from the KHR-3HV's parts list (aluminium
@@ -26,6 +27,12 @@ SERVO_TORQUE_LIMIT_NM = 14.0 * 9.80665 / 100.0
 SERVO_SPEED_LIMIT_RAD_S = (60.0 * DEG) / 0.14
 #: KRS-2552RHV mass, kg (datasheet: 41.5 g).
 SERVO_MASS_KG = 0.0415
+
+#: The nominal floor: sliding friction coefficient of sole on floor, -, and torsional friction of a
+#: sole contact, m. The MJCF is written with them and they are `SimSettings`' defaults; a walk's
+#: setting writes its own over them (simulation.settings, whose `RANGES` bounds them).
+FLOOR_FRICTION = 0.8
+TORSIONAL_FRICTION_M = 0.005
 
 #: What the torso carries: (part, mass kg, height of its centre above the hip-roll axis m).
 #: The hip-roll, shoulder-pitch and head-yaw servos are mounted in the torso frame.
@@ -55,6 +62,20 @@ class ServoParams:
     frictionloss_nm: float = 0.005
     #: Latency from a command to the servo acting on it, s (identified with `gaitopt sysid`).
     delay_s: float = 0.0
+
+
+#: Allowed range of each ServoParams field, (low, high) inclusive, in the field's unit: checked for a
+#: run config's [servo] table (config.py) and a servo.toml (hardware.sysid) alike.
+SERVO_RANGES = {
+    "torque_limit_nm": (0.01, 100.0),
+    "speed_limit_rad_s": (0.01, 1000.0),
+    "kp_nm_per_rad": (0.1, 1000.0),
+    "kv_nms_per_rad": (0.0, 10.0),
+    "armature_kgm2": (0.0, 0.1),
+    #: Friction loss above the datasheet's peak torque would hold the servo still.
+    "frictionloss_nm": (0.0, SERVO_TORQUE_LIMIT_NM),
+    "delay_s": (0.0, 0.2),
+}
 
 
 @dataclass(frozen=True)
@@ -121,7 +142,7 @@ FOOT_VARIANTS = {"toed": toed_foot, "flat": flat_foot}
 class RobotParams:
     """KHR-3HV body: link lengths (m), masses (kg) and joint ranges (deg)."""
 
-    #: Height of the hip-roll axis above the sole when standing, m (DESIGN.md: hip pitch ~190-194 mm).
+    #: Height of the hip-roll axis above the sole when standing, m (published: hip-pitch axis about 190-194 mm up).
     hip_roll_height_m: float = 0.234
     hip_roll_half_spacing_m: float = 0.0217
     hip_roll_to_pitch_m: float = 0.040

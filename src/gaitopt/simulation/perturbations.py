@@ -37,6 +37,8 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from .settings import check_range
+
 
 @dataclass(frozen=True)
 class Perturbation:
@@ -64,6 +66,10 @@ class Perturbation:
     #: Offset of the torso gyro's roll, pitch and yaw rates, deg/s (empty: none); read by a stabilizer only.
     gyro_bias_deg_s: tuple = ()
 
+    def __post_init__(self):
+        if self.floor_friction is not None:
+            check_range("floor_friction", self.floor_friction)
+
     @property
     def changes_model(self) -> bool:
         """Whether the walk needs per-simulation model fields."""
@@ -87,6 +93,10 @@ class PerturbationRanges:
     backlash_deg: float = 0.5
     torque: float = 0.1
     gyro_bias_deg_s: float = 2.0
+
+    def __post_init__(self):
+        for value in self.friction:  # floor friction is drawn, not scaled: it must be a floor's
+            check_range("floor_friction", value)
 
 
 #: Factor name -> the Perturbation fields it draws.

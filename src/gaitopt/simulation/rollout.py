@@ -46,7 +46,7 @@ from .controllers import GyroStabilizer
 from .metrics import tilt_deg
 from .names import ModelIndex
 from .perturbations import NOMINAL, Perturbation, model_fields, perturbed_controls, push_forces
-from .settings import SimSettings, apply_settings
+from .settings import SimSettings, apply_settings, sole_floor_geoms
 from .trajectory import Trajectory
 
 #: A walk has fallen when the whole-body CoM is below this height, m (standing: about 0.22 m;
@@ -86,7 +86,7 @@ class WalkSimulator:
             self._fixed_ctrl[self.model.actuator(joint).id] = math.radians(angle)
         self._actuator_names = tuple(self.model.actuator(a).name for a in range(self.model.nu))
         self._nominal = {name: getattr(self.model, name).copy() for name in _MODEL_FIELDS}
-        self._nominal["sole_geoms"] = (self.model.geom_priority > 0) | (np.arange(self.model.ngeom) == self.model.geom("floor").id)
+        self._nominal["sole_geoms"] = np.isin(np.arange(self.model.ngeom), sole_floor_geoms(self.model))
         data = mujoco.MjData(self.model)
         mujoco.mj_resetDataKeyframe(self.model, data, self._home_key)
         mujoco.mj_forward(self.model, data)

@@ -41,6 +41,7 @@ from dataclasses import dataclass, replace
 import mujoco
 
 from ..gait.functions import JOIN_S, WALK_S
+from ..robot.parameters import FLOOR_FRICTION, TORSIONAL_FRICTION_M
 
 #: Sampling period of the walk record, s (paper: one step = 0.02 s).
 SAMPLE_S = 0.02
@@ -56,6 +57,25 @@ INTEGRATORS = {
 CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
 SOLVERS = {"pgs": mujoco.mjtSolver.mjSOL_PGS, "cg": mujoco.mjtSolver.mjSOL_CG, "newton": mujoco.mjtSolver.mjSOL_NEWTON}
 CONDIMS = (1, 3, 4, 6)
+
+#: Allowed range of the physical values of a setting, by SimSettings field: (low, high), inclusive,
+#: in the field's unit. `SimSettings` checks them, and a run config's [simulation] and [search]
+#: tables (config.py) and a perturbation's floor friction (simulation.perturbations) use the same.
+RANGES = {
+    "timestep_s": (1e-5, 0.005),
+    #: Sliding friction of sole on floor, -: from ice (about 0.02) to rubber on rubber (up to 3).
+    "floor_friction": (1e-3, 3.0),
+    "torsional_friction_m": (0.0, 0.1),
+    "command_period_s": (0.0, 0.1),
+    "impratio": (1.0, 1000.0),
+}
+
+
+def check_range(name: str, value: float, unit: str = "", table: dict = RANGES) -> None:
+    """ValueError naming the field and its allowed range unless `table[name]` holds `value`."""
+    lo, hi = table[name]
+    if not lo <= value <= hi:
+        raise ValueError(f"{name}: {value} is outside the allowed range {lo:g}..{hi:g}{' ' + unit if unit else ''}")
 JACOBIANS = {"dense": mujoco.mjtJacobian.mjJAC_DENSE, "sparse": mujoco.mjtJacobian.mjJAC_SPARSE,
              "auto": mujoco.mjtJacobian.mjJAC_AUTO}
 
@@ -81,10 +101,10 @@ class SimSettings:
     tolerance: float = 1e-8
     #: Noslip post-processing iterations (0: off).
     noslip_iterations: int = 0
-    #: Sliding friction of sole on floor.
-    floor_friction: float = 0.8
+    #: Sliding friction of sole on floor, - (robot.parameters.FLOOR_FRICTION: the nominal floor).
+    floor_friction: float = FLOOR_FRICTION
     #: Torsional friction of a sole contact, m (used with condim 4 or 6).
-    torsional_friction_m: float = 0.005
+    torsional_friction_m: float = TORSIONAL_FRICTION_M
     #: Contact dimensionality of the soles: 3 slide, 4 adds torsion, 6 adds rolling.
     condim: int = 3
     #: Sole-floor contact solref: time constant s, damping ratio.
@@ -104,17 +124,14 @@ class SimSettings:
         for name, table in (("integrator", INTEGRATORS), ("cone", CONES), ("solver", SOLVERS), ("jacobian", JACOBIANS)):
             if getattr(self, name) not in table:
                 raise ValueError(f"{name}: '{getattr(self, name)}' is not one of {', '.join(table)}")
-        if not 1e-5 <= self.timestep_s <= 0.005:
-            raise ValueError(f"timestep_s: {self.timestep_s} is outside [1e-05, 0.005] s")
+        check_range("timestep_s", self.timestep_s, "s")
         ratio = self.sample_s / self.timestep_s
         if abs(ratio - round(ratio)) > 1e-6:
             raise ValueError(f"timestep_s: {self.timestep_s} s does not divide the sample period {self.sample_s} s")
-        if not 0.0 < self.floor_friction <= 3.0:
-            raise ValueError(f"floor_friction: {self.floor_friction} is outside (0, 3]")
-        if not 0.0 <= self.command_period_s <= 0.1:
-            raise ValueError(f"command_period_s: {self.command_period_s} is outside [0, 0.1] s")
-        if not 1.0 <= self.impratio <= 1000.0:
-            raise ValueError(f"impratio: {self.impratio} is outside [1, 1000]")
+        check_range("floor_friction", self.floor_friction)
+        check_range("torsional_friction_m", self.torsional_friction_m, "m")
+        check_range("command_period_s", self.command_period_s, "s")
+        check_range("impratio", self.impratio)
         if self.condim not in CONDIMS:
             raise ValueError(f"condim: {self.condim} is not one of {', '.join(map(str, CONDIMS))}")
         if len(self.solref) != 2 or len(self.solimp) != 5:
@@ -158,6 +175,16 @@ class SimSettings:
                 f"{self.solver} tol {self.tolerance:g}, friction {self.floor_friction:g}, condim {self.condim}")
 
 
+def sole_floor_geoms(model: mujoco.MjModel) -> list[int]:
+    """The geoms that carry the sole-floor contact parameters: the floor, then every sole (priority > 0).
+
+    Soles carry priority 1, so a sole-floor contact takes the sole's parameters; the floor gets the
+    same ones so that the written MJCF reads the same either way. `apply_settings` writes a setting's
+    friction into them, and a perturbed walk its own (simulation.perturbations.model_fields).
+    """
+    return [model.geom("floor").id] + [g for g in range(model.ngeom) if model.geom_priority[g] > 0]
+
+
 def apply_settings(model: mujoco.MjModel, s: SimSettings) -> None:
     """Write the settings into a compiled model (options, and the sole and floor contact parameters)."""
     model.opt.timestep = s.timestep_s
@@ -169,10 +196,7 @@ def apply_settings(model: mujoco.MjModel, s: SimSettings) -> None:
     model.opt.iterations = s.iterations
     model.opt.tolerance = s.tolerance
     model.opt.noslip_iterations = s.noslip_iterations
-    floor = model.geom("floor").id
-    # Soles carry priority 1, so a sole-floor contact takes the sole's parameters; the floor gets
-    # the same ones so that the written MJCF reads the same either way.
-    for g in [floor] + [g for g in range(model.ngeom) if model.geom_priority[g] > 0]:
+    for g in sole_floor_geoms(model):
         model.geom_friction[g, 0] = s.floor_friction
         model.geom_friction[g, 1] = s.torsional_friction_m
         model.geom_condim[g] = s.condim
