@@ -1,4 +1,10 @@
-"""The one error type for bad user input: the CLI prints its message on one line and exits 2."""
+"""The one error type for bad user input (the CLI prints its message on one line and exits 2), and
+the checks every user file's values go through: reading a file or a TOML file, and one number
+(`check_number`: the run config's tables, params files, robot files and servo.toml alike).
+"""
+
+import math
+from numbers import Real
 
 
 class InputError(ValueError):
@@ -32,3 +38,27 @@ def parse_user_toml(text: str, path, field: str) -> dict:
 def read_user_toml(path, field: str) -> dict:
     """A TOML file a user named, as a dict; every failure is an InputError naming `field`."""
     return parse_user_toml(read_user_file(path, field), path, field)
+
+
+def _bound(v: float) -> str:
+    return str(v) if isinstance(v, int) else f"{v:g}"
+
+
+def check_number(field: str, value, low: float = -math.inf, high: float = math.inf, integer: bool = False,
+                 unit: str = ""):
+    """`value` as a float (an int if `integer`) when it is a finite number in [low, high], else an
+    InputError of one line naming `field`, the value and the allowed range (in `unit`).
+
+    A bool is not a number; with `integer`, a whole float (3.0) is accepted as an int.
+    """
+    bounded = math.isfinite(low) or math.isfinite(high)
+    allowed = f"allowed range {_bound(low)}..{_bound(high)}{' ' + unit if unit else ''}"
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise InputError(f"{field} = {value!r} is not a number" + (f" ({allowed})" if bounded else ""))
+    if not math.isfinite(float(value)):
+        raise InputError(f"{field} = {value} is not finite" + (f" ({allowed})" if bounded else ""))
+    if integer and not float(value).is_integer():
+        raise InputError(f"{field} = {value!r} is not a whole number" + (f" ({allowed})" if bounded else ""))
+    if not low <= value <= high:
+        raise InputError(f"{field} = {value} is outside the {allowed}")
+    return int(value) if integer else float(value)

@@ -9,13 +9,12 @@ optional keys `foot` ('toed' or 'flat') and `metrics` (ignored on reading), as w
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import asdict, fields
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, parse_user_toml, read_user_file
+from ..errors import InputError, check_number, parse_user_toml, read_user_file
 from .functions import PARAMETER_NAMES
 from .space import PAPER_SPACE, GaitSpace
 
@@ -67,14 +66,7 @@ def design_vector(values, field: str = "x", names: tuple = PARAMETER_NAMES) -> n
     if len(values) != len(names):
         raise InputError(f"{field}: expected {len(names)} numbers ({' '.join(names[:4])} ... {names[-1]}), "
                          f"got {len(values)}")
-    out = []
-    for name, v in zip(names, values):
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
-            raise InputError(f"{field}: {name} = {v!r} is not a number")
-        if not math.isfinite(float(v)):
-            raise InputError(f"{field}: {name} = {v} is not finite")
-        out.append(float(v))
-    return np.array(out)
+    return np.array([check_number(f"{field}: {name}", v) for name, v in zip(names, values)])
 
 
 def load_params(path: str | Path) -> tuple[np.ndarray, dict]:

@@ -61,7 +61,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, read_user_file, read_user_toml
+from ..errors import InputError, check_number, read_user_file, read_user_toml
 from ..gait.functions import JOIN_S, WALK_S
 from ..gait.space import PAPER_SPACE, GaitSpace
 from ..robot.mjcf import fixed_pose_deg
@@ -158,16 +158,6 @@ def default_robot_path():
     return resources.files("gaitopt.hardware").joinpath("khr3hv.toml")
 
 
-def _number(value, where: str, low: float, high: float, integer: bool = False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{where}: {value!r} is not a number (allowed {low:g}..{high:g})")
-    if integer and not isinstance(value, int):
-        raise InputError(f"{where}: {value!r} is not a whole number (allowed {low:g}..{high:g})")
-    if not math.isfinite(value) or not low <= value <= high:
-        raise InputError(f"{where}: {value} is outside the allowed range {low:g}..{high:g}")
-    return value
-
-
 def _merge(base: dict, over: dict, where: str) -> dict:
     out = {"robot": dict(base.get("robot", {})), "servo": {k: dict(v) for k, v in base.get("servo", {}).items()}}
     for key in over:
@@ -219,16 +209,19 @@ def _robot_from_mapping(data: dict, where: str, source: str) -> RobotFile:
         bus = t["bus"]
         if bus not in buses:
             raise InputError(f"{where}: servo.{joint}.bus = {bus!r} is not one of robot.buses ({', '.join(buses)})")
-        sid = _number(t["id"], f"{where}: servo.{joint}.id", 0, MAX_SERVO_ID, integer=True)
+        sid = check_number(f"{where}: servo.{joint}.id", t["id"], 0, MAX_SERVO_ID, integer=True)
         if (bus, sid) in taken:
             raise InputError(f"{where}: servo.{joint}.id = {sid} is already used by {taken[(bus, sid)]} on bus {bus}")
         taken[(bus, sid)] = joint
         direction = t.get("direction", 1)
         if direction not in (1, -1) or isinstance(direction, bool):
             raise InputError(f"{where}: servo.{joint}.direction = {direction!r} must be 1 or -1")
-        trim = float(_number(t.get("trim_deg", 0.0), f"{where}: servo.{joint}.trim_deg", -MAX_TRIM_DEG, MAX_TRIM_DEG))
-        lo = float(_number(t.get("min_deg", -KRS_SPAN_DEG), f"{where}: servo.{joint}.min_deg", -KRS_SPAN_DEG, KRS_SPAN_DEG))
-        hi = float(_number(t.get("max_deg", KRS_SPAN_DEG), f"{where}: servo.{joint}.max_deg", -KRS_SPAN_DEG, KRS_SPAN_DEG))
+        trim = check_number(f"{where}: servo.{joint}.trim_deg", t.get("trim_deg", 0.0), -MAX_TRIM_DEG, MAX_TRIM_DEG,
+                            unit="deg")
+        lo = check_number(f"{where}: servo.{joint}.min_deg", t.get("min_deg", -KRS_SPAN_DEG), -KRS_SPAN_DEG,
+                          KRS_SPAN_DEG, unit="deg")
+        hi = check_number(f"{where}: servo.{joint}.max_deg", t.get("max_deg", KRS_SPAN_DEG), -KRS_SPAN_DEG,
+                          KRS_SPAN_DEG, unit="deg")
         if lo >= hi:
             raise InputError(f"{where}: servo.{joint}: min_deg {lo:g} must be below max_deg {hi:g}")
         servos.append(ServoMap(joint=joint, bus=bus, id=int(sid), direction=int(direction), trim_deg=trim,

@@ -68,7 +68,7 @@ import numpy as np
 from mujoco import rollout
 from scipy.optimize import least_squares
 
-from ..errors import InputError, read_user_file, read_user_toml
+from ..errors import InputError, check_number, read_user_file, read_user_toml
 from ..robot.mjcf import servo_class
 from ..robot.parameters import SERVO_RANGES, ServoParams
 
@@ -445,13 +445,8 @@ def load_servo_override(path: str | Path) -> tuple[ServoParams, float]:
     if unknown:
         raise InputError(f"servo: unknown field servo.{sorted(unknown)[0]} in '{path}' "
                          f"(allowed: {', '.join(OVERRIDE_RANGES)})")
-    values = {}
-    for name, value in table.items():
-        lo, hi = OVERRIDE_RANGES[name]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                or not lo <= value <= hi:
-            raise InputError(f"servo.{name}: {value!r} is outside the allowed range {lo:g}..{hi:g} ('{path}')")
-        values[name] = float(value)
+    values = {name: check_number(f"servo '{path}': servo.{name}", value, *OVERRIDE_RANGES[name])
+              for name, value in table.items()}
     delay = values.pop("delay_s", 0.0)
     return replace(ServoParams(), **values), delay
 
