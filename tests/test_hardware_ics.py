@@ -13,7 +13,7 @@ import serial
 from gaitopt.cli.main import main
 from gaitopt.errors import InputError
 from gaitopt.hardware import ics, krs, player
-from gaitopt.hardware.simbus import LoopbackPort, PtyBus, SimulatedBus, SimulatedServo
+from simbus import LoopbackPort, PtyBus, SimulatedBus, SimulatedServo
 from gaitopt.problem import DEFAULT_GAIT
 
 TIMEOUT_S = 2.0  # generous: the answering cases never wait for it

@@ -18,7 +18,7 @@ from gaitopt.cli.main import main
 from gaitopt.errors import InputError
 from gaitopt.gait.params_io import save_params
 from gaitopt.hardware import ics, krs, player
-from gaitopt.hardware.simbus import LoopbackPort, PtyBus, SimulatedBus, SimulatedServo
+from simbus import LoopbackPort, PtyBus, SimulatedBus, SimulatedServo
 from gaitopt.problem import DEFAULT_GAIT
 
 TIMEOUT_S = 2.0

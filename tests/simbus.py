@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import serial
 
-from .ics import (
+from gaitopt.hardware.ics import (
     FREE_POSITION,
     ICS_BAUDRATE,
     ICS_BYTESIZE,
