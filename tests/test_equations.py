@@ -1,5 +1,5 @@
 """Eq. 11-16 on hand-computed cases: each constraint at, just inside and just outside its limit,
-the paper's sign slip fixed (DESIGN.md section 6), and F = -Z_f + 1000 P.
+the paper's sign slip fixed (gaitopt.problem.problem's module docstring), and F = -Z_f + 1000 P.
 
 Limits (mm, deg, samples): |X_f| <= 20, |R_f| <= 5, Y_f >= 243, N = 240. Every expected number
 below is worked out by hand from those limits, not from the code.

@@ -3,7 +3,7 @@
 `make_executor` turns a user's spec into one:
 - `serial` or `1`: in this process, one at a time;
 - an integer N: a `ProcessPoolExecutor` of N processes, kept for the whole run;
-- `threads:N`: whole batches through `mujoco.rollout` on N threads in this process (see
+- `threads:N`: whole batches through `mujoco.batch.Batch` on N threads in this process (see
   `gaitopt.executors.batch`);
 - `local:N` or `tcp://HOST:PORT`: a Dask cluster (see `gaitopt.executors.dask`).
 """

@@ -1,4 +1,4 @@
-"""Whole batches of walks in this process: one batched rollout spread over N threads.
+"""Whole batches of walks in this process: one `mujoco.batch.Batch` stepped on N threads.
 
 `--workers threads:N` gives a `ThreadedRolloutExecutor`. The evaluator hands it every batch a
 method asks for (a DE generation, a CMA-ES population, a surrogate round) through

@@ -14,7 +14,7 @@ between a via value and the periodic function over a window of `join_s` seconds 
 periodic interval: on [0.3, 0.3 + join_s] the command moves from the via value to phi(t), on
 [3.3 - join_s, 3.3] from phi(t) to the via value. Outside the windows phi(t) is exactly Eq. 1.
 
-Roll convention (DESIGN.md section 4): phi1 is one roll of the pelvis about the forward axis, the
+Roll convention: phi1 is one roll of the pelvis about the forward axis, the
 same body-frame direction for both legs; ankle roll = -hip roll keeps each sole flat.
 """
 

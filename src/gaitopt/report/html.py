@@ -24,6 +24,7 @@ from ..version import __version__
 from ..errors import InputError
 from ..jsonable import dumps
 from ..config import design_bounds, stored_config
+from ..problem.problem import COM_DROP_LIMIT_MM
 from ..simulation import walk_metrics
 from . import figures as figs
 from .replay import REPLAY_HTML, REPLAY_JS, replay_data, replay_json
@@ -38,7 +39,8 @@ TABLE = [
     ("forward_mm", "Z_f", "forward distance", figs.PAPER_FORWARD_MM, "maximised", "mm"),
     ("lateral_mm", "X_f", "lateral drift", figs.PAPER_LATERAL_MM, "|X_f| <= 20 (Eq. 11)", "mm"),
     ("yaw_deg", "R_f", "heading change", figs.PAPER_YAW_DEG, "|R_f| <= 5 (Eq. 12)", "deg"),
-    ("com_height_mm", "Y_f", "final CoM height", None, "Y_f >= 243 (Eq. 13)", "mm"),
+    ("com_height_mm", "Y_f", "final CoM height", None,
+     f"Y_f >= Y_min = standing CoM - {COM_DROP_LIMIT_MM:.1f} (Eq. 13)", "mm"),
     ("samples", "N", "samples completed", 240, "N = 240 (Eq. 14)", "of 240"),
 ]
 EXTRA = [

@@ -1,6 +1,6 @@
 """The 4.8 s walk: whole command sequence first, physics in C through `mujoco.batch.Batch`.
 
-Protocol (paper section 3.1, DESIGN.md section 5): 3 gait cycles (3.6 s) plus 1.2 s to check
+Protocol (paper section 3.1): 3 gait cycles (3.6 s) plus 1.2 s to check
 stability, sampled every 0.02 s (240 samples). The robot starts in the `home` keyframe
 (standing straight, soles on the floor).
 

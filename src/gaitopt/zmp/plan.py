@@ -26,7 +26,7 @@ this robot move 35-180 mm in 4.8 s); the CoM at 215 mm is 15 mm below standing (
 knee: far from the straight-knee singularity the IK cannot leave, within the 1.373 N*m servos); a
 20 mm foot lift is what a 130 mm leg can give at that height (small-humanoid engines lift 35-60 mm
 with legs twice as long); the ZMP margin of 10 mm keeps the ZMP 10 mm inside a 78 mm wide sole;
-20 % double support is the field's usual share (DESIGN.md section 11).
+20 % double support is the field's usual share (working small-humanoid engines use 0-20 % of the cycle).
 """
 
 from __future__ import annotations
