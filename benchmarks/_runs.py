@@ -2,44 +2,64 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 from gaitopt.config import load_config
 from gaitopt.executors import make_executor
+from gaitopt.executors.cores import available_cores
 from gaitopt.optimizers import minimize
 from gaitopt.storage import RunDatabase
-from gaitopt.verify import verify_design
+from gaitopt.verify import choose_result, verify_design
 
 
-def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, workers, samples: int) -> dict:
-    """sao under the config `overrides` (dotted names) into `out` (resumed if there), then verify its best.
+def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, workers, draws: int) -> dict:
+    """sao under the config `overrides` (dotted names) into `out` (resumed if there), as `gaitopt optimize`
+    does it: the search at the search setting, the result chosen at the verify setting
+    (verify.choose_result, cached in the run database), then verified with `draws` new perturbations.
 
-    One row: what the run found (nominal and, for the robust objective, the K-walk score) and what
-    verification with `samples` new perturbations says of it.
+    One row: what the run found, the chosen gait's nominal walk at the verify setting and its
+    verification, and the wall time of each part.
     """
     config = load_config(None, {**overrides, "budget": budget, "seed": seed})
-    problem = config.problem()
+    problem, judged = config.problem("search"), config.problem("verify")
     out.mkdir(parents=True, exist_ok=True)
     executor = make_executor(workers)
+    start = time.perf_counter()
     try:
         with RunDatabase.in_directory(out) as store:
             result = minimize(problem, method="sao", budget=budget, seed=seed, executor=executor, store=store,
                               options=config.sao, prior=config.prior)
-            simulations = sum(int(r.metrics.get("walks", 1)) for r in store.rows() if r.status != "running")
+            search_s = time.perf_counter() - start
+            rows = store.rows()
+            cached = store.info().get("holdout")
+            chosen = choose_result(judged, rows, config.robust.holdout_top, config.robust.holdout_draws,
+                                   nthread=available_cores(), cached=cached)
+            if chosen["holdout"] is not None and chosen["holdout"] != cached:
+                store.set_info(holdout=chosen["holdout"])
     finally:
         executor.shutdown()
-    m = result.metrics
-    row = {"seed": seed, "space": config.gait.describe(), "nfev": result.nfev, "simulations": simulations,
-           "feasible": result.feasible, "forward_mm": m.get("forward_mm"), "forward_q_mm": m.get("forward_q_mm"),
-           "walk_feasible_rate": m.get("feasible_rate"), "slip_mm": m.get("slip_mm"), "x": [float(v) for v in result.x]}
-    if result.feasible:
-        v = verify_design(problem, result.x, draws=samples)
+    choose_s = time.perf_counter() - start - search_s
+    m = chosen["nominal"]
+    score = chosen["score"]
+    row = {"seed": seed, "space": config.gait.describe(), "n_walks": result.n_walks,
+           "n_evaluations": result.n_evaluations, "search_feasible": result.feasible,
+           "feasible": chosen["feasible"], "forward_mm": m.get("forward_mm"), "forward_q_mm": score.get("forward_q_mm"),
+           "walks_feasible_share": score.get("walks_feasible_share"), "slip_mm": m.get("slip_mm"),
+           "steps": m.get("steps"), "air_fraction": m.get("air_fraction"), "clearance_mm": m.get("clearance_mm"),
+           "search_settings": problem.describe(), "verify_settings": judged.describe(),
+           "x": [float(v) for v in chosen["x"]], "search_s": search_s, "choose_s": choose_s}
+    tick = time.perf_counter()
+    if chosen["feasible"] or result.feasible:
+        v = verify_design(judged, chosen["x"], draws=draws)
         row.update(verified_feasible_rate=v["feasible_rate"], verified_forward_median_mm=v["forward_mm"]["median"],
                    dt_half_ok=v["dt_half_within_tolerance"], contact_model_ok=v["contact_model_within_tolerance"],
                    contact_model_feasible=v["contact_model"]["feasible"], weakest_factor=v["weakest_factor"],
-                   push_ns=v["push_impulse_survived_ns"], verdict=v["verdict"])
+                   push_ns=v["push_impulse_survived_ns"], verdict=v["verdict"],
+                   verified_slip_median_mm=v["slip_mm"]["median"])
     else:
         row.update(verified_feasible_rate=0.0, verified_forward_median_mm=None, dt_half_ok=False,
                    contact_model_ok=False, contact_model_feasible=False, weakest_factor="", push_ns=0.0,
-                   verdict="none found")
+                   verdict="none found", verified_slip_median_mm=None)
+    row["verify_s"] = time.perf_counter() - tick
     return row

@@ -37,7 +37,7 @@ SPACES = {
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--budget", type=int, default=600, help="simulations per run (default: the demo's 600)")
+    parser.add_argument("--budget", type=int, default=600, help="walks per run (default: the demo's 600)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--spaces", nargs="+", choices=tuple(SPACES), default=list(SPACES))
     parser.add_argument("--samples", type=int, default=50, help="verification draws")
@@ -75,10 +75,10 @@ def _line(r: dict) -> str:
         return "-" if v is None else f"{v:.{digits}f}"
 
     return (f"{r['name']:>9} seed {r['seed']}: nominal Z_f {f(r['forward_mm'])} mm, p20 {f(r['forward_q_mm'])} mm, "
-            f"K-walk feasible {f(r['walk_feasible_rate'], 2)}, verified {f(r['verified_feasible_rate'], 2)} "
+            f"K-walk feasible {f(r['walks_feasible_share'], 2)}, verified {f(r['verified_feasible_rate'], 2)} "
             f"(median Z_f {f(r['verified_forward_median_mm'])} mm), contact model feasible "
             f"{r['contact_model_feasible']}, weakest {r['weakest_factor'] or '-'}, push {f(r['push_ns'], 2)} N*s, "
-            f"slip {f(r['slip_mm'])} mm, {r['simulations']} simulations")
+            f"slip {f(r['slip_mm'])} mm, {r['n_walks']} walks")
 
 
 if __name__ == "__main__":

@@ -1,13 +1,25 @@
-"""Robust scoring against the plain objective at an equal simulation budget.
+"""The default problem against the previous default and the paper's objective, seeds 0-4 at the demo's budget.
 
-For each seed, `sao` with the paper's objective and with the robust default (K walks per
-candidate under common random numbers, the 20th percentile of Z_f under an 80 % chance
-constraint, racing; every walk run counts in the budget) spend the same number of simulations; the
-best gait of each is then verified (`gaitopt verify`: dt/2 and N perturbations with a fixed
-seed). Prints the verified feasibility rate and the median forward distance per seed and their
-medians, and with --json one JSON object. Each run's database is kept under --out.
+Three configurations of `gaitopt optimize`, each run with sao on the toed foot at the same walk
+budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_runs.py):
 
-    python benchmarks/robust.py [--budget 1000] [--k 4] [--seeds 0 1 2] [--samples 20] [--quick] [--json]
+- `walking` (the default): walking required, searched at the search setting (implicitfast 2 ms),
+  racing in stages 1/4/16 against the incumbent with fresh draws per batch, the result chosen
+  among the top 5 on 15 hold-out draws at the verify setting;
+- `previous` (the default until issue 19): no walking constraints, K = 5 walks (racing after the
+  nominal one) on 4 draws shared by the whole run, searched at the verify setting (RK4 1 ms);
+- `paper`: the paper's Eq. 16 on the nominal walk, searched at the search setting.
+
+Per run: nominal Z_f at the verify setting, steps, time in the air, slip, the verified feasible
+rate and median Z_f under `--draws` new perturbations, the weakest factor, and the wall time of the
+search, the choice and the verification. Then medians [min - max] over seeds per configuration,
+and with `--figure FILE` each run's front: the verified feasible rate against the verified median
+Z_f of its top candidates (`--front N` of them, each verified with `--front-draws` draws; 0 skips).
+Every run's database is kept under --out, so a stopped benchmark resumes where it was; finished
+rows are cached in OUT/rows.json.
+
+    python benchmarks/robust.py [--budget 600] [--seeds 0 1 2 3 4] [--configs walking previous paper]
+        [--draws 50] [--workers 2] [--figure fronts.png] [--front 5] [--front-draws 20] [--json]
 """
 
 from __future__ import annotations
@@ -19,61 +31,109 @@ from pathlib import Path
 
 from _runs import optimize_and_verify
 
+CONFIGS = {
+    "walking": {},
+    "previous": {"walking.required": False, "robust.stages": [1, 5], "robust.fresh_draws": False,
+                 "robust.holdout_draws": 0, "search.integrator": "rk4", "search.timestep_s": 0.001},
+    "paper": {"objective": "paper"},
+}
+KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_forward_median_mm")
 
-def one_run(out: Path, seed: int, budget: int, robust: int, workers, samples: int) -> dict:
-    """Optimize (resuming from `out` if present), then verify the best gait."""
-    overrides = {"objective": "robust" if robust else "paper"}
-    if robust:
-        overrides["robust.walks_per_evaluation"] = robust
-    return {"robust": robust, **optimize_and_verify(out, overrides, seed, budget, workers, samples)}
+
+def spread(values) -> str:
+    values = [v for v in values if v is not None]
+    if not values:
+        return "-"
+    return f"{statistics.median(values):.3g} [{min(values):.3g} - {max(values):.3g}]"
+
+
+def front(directory: Path, config: str, seed: int, budget: int, n: int, draws: int) -> list[dict]:
+    """Verified feasible rate and median Z_f of the run's n best candidates (verify setting, `draws` draws)."""
+    from gaitopt.config import load_config
+    from gaitopt.problem import ranking
+    from gaitopt.storage import RunDatabase
+    from gaitopt.verify import verify_design
+
+    cache = directory / f"front-{n}-{draws}.json"
+    if cache.exists():
+        return json.loads(cache.read_text())
+    judged = load_config(None, {**CONFIGS[config], "budget": budget, "seed": seed}).problem("verify")
+    with RunDatabase.in_directory(directory, readonly=True) as db:
+        top = ranking.ranked([r for r in db.rows() if r.status == "ok"])[:n]
+    out = []
+    for r in top:
+        v = verify_design(judged, r.x, draws=draws, factor_draws=0)
+        out.append({"seq": r.seq, "feasible_rate": v["feasible_rate"], "forward_median_mm": v["forward_mm"]["median"]})
+    cache.write_text(json.dumps(out))
+    return out
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--budget", type=int, default=1000)
-    parser.add_argument("--k", type=int, default=4)
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--samples", type=int, default=20)
-    parser.add_argument("--workers", default=None)
-    parser.add_argument("--out", default="runs/bench-robust")
-    parser.add_argument("--quick", action="store_true", help="budget 96, one seed, 8 verification samples")
-    parser.add_argument("--json", action="store_true")
-    args = parser.parse_args()
-    if args.quick:
-        args.budget, args.seeds, args.samples = 96, [0], 8
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--budget", type=int, default=600)
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    p.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
+    p.add_argument("--draws", type=int, default=50, help="verification draws per run")
+    p.add_argument("--workers", default=None)
+    p.add_argument("--out", default="runs/bench-robust")
+    p.add_argument("--figure", default=None)
+    p.add_argument("--front", type=int, default=5)
+    p.add_argument("--front-draws", type=int, default=20)
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cache = out / "rows.json"
+    done = json.loads(cache.read_text()) if cache.exists() else {}
     rows = []
-    for seed in args.seeds:
-        for robust in (0, args.k):
-            label = "plain" if robust == 0 else f"robust{robust}"
-            rows.append(one_run(Path(args.out) / f"{label}-b{args.budget}-s{seed}", seed, args.budget, robust,
-                                args.workers, args.samples))
+    for name in args.configs:
+        for seed in args.seeds:
+            key = f"{name}-b{args.budget}-s{seed}-d{args.draws}"
+            if key not in done:
+                done[key] = {"config": name, **optimize_and_verify(out / f"{name}-b{args.budget}-s{seed}",
+                                                                   CONFIGS[name], seed, args.budget, args.workers,
+                                                                   args.draws)}
+                cache.write_text(json.dumps(done, default=float))
+                r = done[key]
+                print(f"{name} seed {seed}: Z_f {r['forward_mm']:.1f} mm, verified {r['verified_feasible_rate']:.2f}, "
+                      f"search {r['search_s']:.0f} s", flush=True)
+            rows.append(done[key])
+    if args.figure and args.front:
+        import matplotlib
 
-    def med(values):
-        values = [v for v in values if v is not None]
-        return statistics.median(values) if values else None
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
 
-    summary = {}
-    for robust in (0, args.k):
-        mine = [r for r in rows if r["robust"] == robust]
-        summary["plain" if robust == 0 else f"robust{robust}"] = {
-            "median_verified_feasible_rate": med([r["verified_feasible_rate"] for r in mine]),
-            "median_verified_forward_mm": med([r["verified_forward_median_mm"] for r in mine]),
-            "median_nominal_forward_mm": med([r["forward_mm"] for r in mine if r["feasible"]]),
-        }
+        fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
+        for name, colour in zip(args.configs, ("tab:blue", "tab:orange", "tab:green")):
+            for k, r in enumerate(x for x in rows if x["config"] == name):
+                pts = front(out / f"{name}-b{args.budget}-s{r['seed']}", name, r["seed"], args.budget, args.front,
+                            args.front_draws)
+                ax.scatter([q["forward_median_mm"] or 0.0 for q in pts], [q["feasible_rate"] for q in pts], s=18,
+                           color=colour, alpha=0.7, label=name if k == 0 else None)
+        ax.axhline(0.8, color="k", ls="--", lw=1)
+        ax.set_xlabel("verified median Z_f, mm")
+        ax.set_ylabel("verified feasible rate")
+        ax.set_title(f"Fronts: the top {args.front} candidates of each run, {args.front_draws} new draws each")
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(args.figure)
     if args.json:
-        print(json.dumps({"budget": args.budget, "k": args.k, "samples": args.samples, "runs": rows,
-                          "summary": summary}, default=float))
+        print(json.dumps({"budget": args.budget, "draws": args.draws, "runs": rows}, default=float))
         return
-    print(f"sao, budget {args.budget} simulations, robust K = {args.k}, verification with {args.samples} perturbations")
-    print(f"{'seed':>4} {'scoring':>9} {'feasible':>8} {'Z_f mm':>8} {'verified rate':>13} {'verified Z_f mm':>15} {'dt/2 ok':>7}")
+    print(f"\nsao, {args.budget} walks per run, toed foot; verified at the verify setting with {args.draws} new draws")
+    print(f"{'config':9} {'seed':>4} {'Z_f mm':>7} {'steps':>5} {'air':>5} {'slip mm':>7} {'feasible':>8} "
+          f"{'verified':>8} {'median Z_f':>10} {'contact':>7} {'weakest':>10} {'search s':>8} {'choose s':>8} {'verify s':>8}")
     for r in rows:
-        fwd = r["forward_mm"] if r["forward_mm"] is not None else float("nan")
-        vf = r["verified_forward_median_mm"] if r["verified_forward_median_mm"] is not None else float("nan")
-        print(f"{r['seed']:>4} {'plain' if r['robust'] == 0 else 'robust':>9} {str(r['feasible']):>8} {fwd:8.1f} "
-              f"{r['verified_feasible_rate']:13.2f} {vf:15.1f} {str(r['dt_half_ok']):>7}")
-    for label, s in summary.items():
-        print(f"{label:>9}: median verified feasible rate {s['median_verified_feasible_rate']}, "
-              f"median verified Z_f {s['median_verified_forward_mm']} mm")
+        vz = r["verified_forward_median_mm"]
+        print(f"{r['config']:9} {r['seed']:>4} {r['forward_mm']:7.1f} {r['steps']:>5} {r['air_fraction']:5.2f} "
+              f"{r['slip_mm']:7.1f} {str(r['feasible']):>8} {r['verified_feasible_rate']:8.2f} "
+              f"{vz if vz is None else round(vz, 1)!s:>10} {str(r['contact_model_feasible']):>7} "
+              f"{r['weakest_factor'] or '-':>10} {r['search_s']:8.0f} {r['choose_s']:8.0f} {r['verify_s']:8.0f}")
+    print()
+    for name in args.configs:
+        mine = [r for r in rows if r["config"] == name]
+        print(f"{name:9} " + "; ".join(f"{k} {spread([r[k] for r in mine])}" for k in KEYS))
 
 
 if __name__ == "__main__":

@@ -47,6 +47,9 @@ CANDIDATES = {
     "implicitfast 4 ms": replace(VERIFY, integrator="implicitfast", timestep_s=0.004),
     "implicitfast 1 ms": replace(VERIFY, integrator="implicitfast", timestep_s=0.001),
     "rk4 2 ms": replace(VERIFY, integrator="rk4", timestep_s=0.002),
+    "rk4 2 ms, tol 1e-6": replace(VERIFY, integrator="rk4", timestep_s=0.002, tolerance=1e-6),
+    "rk4 2.5 ms": replace(VERIFY, integrator="rk4", timestep_s=0.0025),
+    "implicit 2 ms": replace(VERIFY, integrator="implicit", timestep_s=0.002),
 }
 VERIFY_NAME = "verify: rk4 1 ms"
 
@@ -57,6 +60,7 @@ def candidates(run: Path | None, out: Path, budget: int, workers) -> list[np.nda
         run = out / "candidates"
         config = RunConfig(search=CANDIDATES["implicitfast 2 ms"])
         problem = replace(config.problem("search"), stages=(1, 4))
+        run.mkdir(parents=True, exist_ok=True)
         store = RunDatabase.in_directory(run)
         executor = make_executor(workers)
         try:

@@ -23,7 +23,7 @@ import numpy as np
 
 from .executors.cores import available_cores
 from .problem.problem import GaitProblem, com_height_min_mm
-from .problem.ranking import rank_key
+from .problem.ranking import rank_key, ranked
 from .simulation.perturbations import FACTORS, Perturbation, PerturbationRanges, draw_perturbations, only_factor
 
 #: A gait is robust when at least this fraction of perturbed walks is feasible.
@@ -144,6 +144,34 @@ def verify_design(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, f
         report[key] = _spread([r[key] for r in runs])
     report["perturbed"] = [scalars(r) for r in runs]
     return report
+
+
+def choose_result(judged, evaluations, top: int, draws: int, nthread: int = 1, cached: dict | None = None) -> dict:
+    """The result of a run at the verify setting; `judged` is the run's problem at that setting.
+
+    A robust problem: the best of the run's `top` best evaluations (ranking.rank_key) by the robust
+    score on the nominal walk and `draws` hold-out draws (`holdout_choice`; `cached`, a stored
+    earlier choice of the same candidates and draws, is used as it is). Otherwise, or with no
+    hold-out draws: the run's best, its nominal walk at the verify setting.
+    Returns {"x", "feasible", "objective", "nominal" (scalar metrics), "by", "holdout" (or None)}.
+    """
+    ok = ranked(e for e in evaluations if getattr(e, "status", "ok") == "ok")
+    if not ok:
+        raise ValueError("evaluations: no finished evaluation to choose from")
+    if not hasattr(judged, "holdout_scores") or draws == 0:
+        x = np.asarray(ok[0].x, dtype=float)
+        out = judged.single_walk().evaluate(x)
+        return {"x": x, "feasible": bool(out["feasible"]), "objective": float(out["objective"]),
+                "nominal": scalars(out), "score": scalars(out), "holdout": None,
+                "by": "the search's best, walked at the verify setting"}
+    seqs = [int(e.seq) for e in ok[:top]]
+    if not cached or cached.get("seqs") != seqs or cached.get("draws") != draws:
+        cached = holdout_choice(judged, ok[:top], draws, nthread=nthread)
+    pick = cached["chosen"]
+    score = pick["score"]
+    return {"x": np.asarray(pick["x"], dtype=float), "feasible": bool(score["feasible"]),
+            "objective": float(score["objective"]), "nominal": score["nominal"], "score": score, "holdout": cached,
+            "by": f"the best of the search's top {len(seqs)} on {draws} hold-out draws"}
 
 
 def holdout_choice(problem, candidates, draws: int, nthread: int = 1) -> dict:

@@ -10,13 +10,11 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import InputError
 from .common import (FEET, add_gait_arguments, load_gait, parse_number, print_json, servo_overrides,
                      write_json)
 from ..optimizers.minimize import METHODS
-from ..problem.ranking import ranked, total_walks
+from ..problem.ranking import total_walks
 
 #: The paper's optimum (section 4): X_f, Z_f, R_f in mm, mm, deg.
 PAPER = {"lateral_mm": 0.044, "forward_mm": 177.96, "yaw_deg": 1.203, "com_height_mm": None}
@@ -193,8 +191,8 @@ def cmd_optimize(args) -> int:
         finally:
             executor.shutdown(wait=False, cancel_futures=True)
         bar.close()
-        x, feasible, objective, chosen = _choose(config, judged, store, result, quiet=args.json)
-        nominal = chosen["nominal"]
+        chosen = _choose(config, judged, store, quiet=args.json)
+        x, feasible, objective, nominal = chosen["x"], chosen["feasible"], chosen["objective"], chosen["nominal"]
         save_params(out / "best.json", x, space=config.gait, foot=config.foot, method=config.method, seed=config.seed,
                     objective=objective, feasible=feasible, metrics=nominal,
                     settings={"search": problem.describe(), "verify": judged.describe()})
@@ -228,38 +226,22 @@ def cmd_optimize(args) -> int:
     return 0
 
 
-def _choose(config, judged, store, result, quiet: bool):
-    """The run's result at the verify setting: (x, feasible, F, {"nominal", "score", "by"}).
-
-    Robust objective: the best, by the robust score on hold-out draws at the verify setting, of
-    the run's `holdout_top` best candidates (cached in the run database, so a finished run reports
-    without walking them again). Paper objective: the search's best, its nominal walk at the verify
-    setting.
-    """
+def _choose(config, judged, store, quiet: bool) -> dict:
+    """The run's result at the verify setting (verify.choose_result), its hold-out choice stored in
+    the run database so that a finished run reports without walking the candidates again."""
     from ..executors.cores import available_cores
-    from ..verify import holdout_choice, scalars
+    from ..verify import choose_result
 
     r = config.robust
-    if config.objective != "robust" or r.holdout_draws == 0:
-        out = judged.single_walk().evaluate(result.x)
-        return result.x, bool(out["feasible"]), float(out["objective"]), {
-            "nominal": scalars(out), "score": out, "by": "the search's best, walked at the verify setting"}
-    evaluations = [e for e in store.rows() if e.status == "ok"]
     cached = store.info().get("holdout")
-    top = [e.seq for e in ranked(evaluations)[: r.holdout_top]]
-    if not cached or cached.get("seqs") != top or cached.get("draws") != r.holdout_draws:
-        if not quiet:
-            print(f"choosing among the {len(top)} best candidates: {len(top) * (r.holdout_draws + 1)} walks on "
-                  f"hold-out draws at the verify setting", file=sys.stderr)
-        cached = holdout_choice(judged, [e for e in evaluations if e.seq in top], r.holdout_draws,
-                                nthread=available_cores())
-        store.set_info(holdout=cached)
-    pick = cached["chosen"]
-    x = np.asarray(pick["x"], dtype=float)
-    score = pick["score"]
-    return x, bool(score["feasible"]), float(score["objective"]), {
-        "nominal": score["nominal"], "score": score,
-        "by": f"the best of the search's top {len(top)} on {r.holdout_draws} hold-out draws"}
+    if not quiet and config.objective == "robust" and r.holdout_draws:
+        print(f"choosing among the best {r.holdout_top} candidates on {r.holdout_draws} hold-out draws at the "
+              "verify setting", file=sys.stderr)
+    chosen = choose_result(judged, store.rows(), r.holdout_top, r.holdout_draws, nthread=available_cores(),
+                           cached=cached)
+    if chosen["holdout"] is not None and chosen["holdout"] != cached:
+        store.set_info(holdout=chosen["holdout"])
+    return chosen
 
 
 def _after_run(args, config, problem, out: Path, x, feasible: bool) -> dict:
