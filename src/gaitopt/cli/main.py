@@ -70,6 +70,13 @@ def _cmd_walk(args) -> int:
     print(f"  servo torque  peak demand {m['torque_ratio']:.2f} x limit, saturated {m['saturated_s']:.2f} s")
     print(f"  toes          load share mean {m['toe_load_share_mean'] * 100:.1f} %, "
           f"p95 {m['toe_load_share_p95'] * 100:.1f} %, deflection up to {m['toe_deflection_max_deg']:.1f} deg")
+    print(f"  energy        servo work {m['work_j']:.2f} J, electrical {m['electrical_j']:.2f} J, "
+          f"cost of transport {m['cost_of_transport']:.1f} (mechanical {m['mechanical_cost_of_transport']:.2f})")
+    print(f"  toe springs   stored {m['toe_spring_stored_j'] * 1e3:.2f} mJ, returned {m['toe_spring_returned_j'] * 1e3:.2f} mJ")
+    print(f"  roll-over     {m['rollover_share'] * 100:.0f} % of the foot, heel strike {m['heel_strike_share'] * 100:.0f} %, "
+          f"toe-off {m['toe_off_share'] * 100:.0f} % of {m['rollover_stances']} stances")
+    print(f"  CoM height    sinusoid at the step frequency R^2 {m['com_vertical_sine_r2']:.2f}, "
+          f"amplitude {m['com_vertical_amplitude_mm']:.1f} mm")
     return 0
 
 

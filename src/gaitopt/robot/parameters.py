@@ -27,6 +27,15 @@ SERVO_TORQUE_LIMIT_NM = 14.0 * 9.80665 / 100.0
 SERVO_SPEED_LIMIT_RAD_S = (60.0 * DEG) / 0.14
 #: KRS-2552RHV mass, kg (datasheet: 41.5 g).
 SERVO_MASS_KG = 0.0415
+#: Supply voltage of the KRS-2552RHV's torque and speed figures, V: 10.8 V, the KHR-3HV's NiMH pack
+#: (the servo's operating range is 9-12 V; some copies of its datasheet quote the figures at 11.1 V).
+SERVO_SUPPLY_VOLTAGE_V = 10.8
+#: KRS-2552RHV stall current, A. The datasheet gives none (only stall torque, no-load speed and voltage),
+#: so this is the ideal DC motor's, derived from those three: with R = V / I_s, k_t = tau_s / I_s and the
+#: back-EMF slope k_t^2 / R = tau_s / w_0 (the servo model's `kv`), I_s = tau_s w_0 / V (0.95 A). The
+#: copper loss (tau / k_t)^2 R = tau^2 w_0 / tau_s then does not depend on the voltage. It ignores gear
+#: losses (a real servo draws more at stall): replace it with a measured stall current where known.
+SERVO_STALL_CURRENT_A = SERVO_TORQUE_LIMIT_NM * SERVO_SPEED_LIMIT_RAD_S / SERVO_SUPPLY_VOLTAGE_V
 
 #: The nominal floor: sliding friction coefficient of sole on floor, -, and torsional friction of a
 #: sole contact, m. The MJCF is written with them and they are `SimSettings`' defaults; a walk's
@@ -62,6 +71,27 @@ class ServoParams:
     frictionloss_nm: float = 0.005
     #: Latency from a command to the servo acting on it, s (identified with `gaitopt sysid`).
     delay_s: float = 0.0
+
+    # The electrical model (simulation.energy): datasheet figures, not fitted, so not fields.
+    @property
+    def supply_voltage_v(self) -> float:
+        """Supply voltage of the electrical model, V (SERVO_SUPPLY_VOLTAGE_V)."""
+        return SERVO_SUPPLY_VOLTAGE_V
+
+    @property
+    def stall_current_a(self) -> float:
+        """Stall current of the electrical model, A (SERVO_STALL_CURRENT_A: derived, see there)."""
+        return SERVO_STALL_CURRENT_A
+
+    @property
+    def torque_constant_nm_per_a(self) -> float:
+        """Torque per ampere at the output shaft, N*m/A: stall torque / stall current."""
+        return self.torque_limit_nm / self.stall_current_a
+
+    @property
+    def winding_resistance_ohm(self) -> float:
+        """Motor winding resistance, ohm: supply voltage / stall current."""
+        return self.supply_voltage_v / self.stall_current_a
 
 
 #: Allowed range of each ServoParams field, (low, high) inclusive, in the field's unit: checked for a

@@ -21,6 +21,17 @@ sqrt(|v_cop|^2 + (w_z r_g)^2), v_cop the velocity of the sole at the foot's cent
 w_z its twist rate about the vertical and r_g the radius of gyration of the foot's outline
 (42 mm for 123 x 78 mm); `slip_mm` integrates it while the foot touches the floor, and
 `twist_deg` integrates |w_z|.
+
+Energy and naturalness (issue 21; the functions and their conventions are in simulation.energy):
+`work_j` the servos' positive mechanical work and `electrical_j` that plus their copper loss, J, both
+over the walk's valid steps; `cost_of_transport` electrical_j / (m g Z_f) and
+`mechanical_cost_of_transport` work_j / (m g Z_f) (infinite, null in JSON, when Z_f <= 0); `toe_spring_stored_j` and
+`toe_spring_returned_j` the energy the toe springs took in and gave back, J (0 for the flat foot);
+`rollover_share` the median heel-to-toe travel of the CoP over the stances that begin with a landing
+and end with a lift-off (`rollover_stances` of them, both feet), as a share of the foot's length, and
+`heel_strike_share`, `toe_off_share` the shares of those stances that start on the heel, end on the
+toes (all 0 without such a stance); `com_vertical_sine_r2` and `com_vertical_amplitude_mm` the fit of
+the CoM height over the periodic part to a sinusoid at the step frequency (2 / gait cycle).
 """
 
 from __future__ import annotations
@@ -29,6 +40,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from ..gait.functions import START_S, STOP_S
+from . import energy
 
 #: A landing needs this much time in the air before it, s (debounces contact chatter).
 MIN_AIR_S = 0.05
@@ -183,8 +195,9 @@ def walk_metrics(traj) -> dict:
     margins = support_margins_mm(traj, rows)
     margins = margins[np.isfinite(margins)]
 
+    forward_m = float(com[end, 0] - com[0, 0])
     return {
-        "forward_mm": float((com[end, 0] - com[0, 0]) * 1e3),
+        "forward_mm": forward_m * 1e3,
         "lateral_mm": float((com[end, 1] - com[0, 1]) * 1e3),
         "yaw_deg": float(yaw[end] - yaw[0]),
         "com_height_mm": float(com[end, 2] * 1e3),
@@ -211,7 +224,42 @@ def walk_metrics(traj) -> dict:
         "toe_load_share_p95": share_p95,
         "toe_deflection_max_deg": toe_peak,
         "cop_margin_mm": float(margins.min()) if len(margins) else float("nan"),
+        **energy_metrics(traj, end, forward_m, air_steps),
         "wall_s": float(traj.wall_s),
+    }
+
+
+def energy_metrics(traj, end: int, forward_m: float, air_steps: int) -> dict:
+    """The energy and naturalness metrics of a walk's rows 0..end (simulation.energy), JSON-ready: J, -, mm."""
+    dt = traj.dt_s
+    servo = traj.servo_params
+    torque, velocity = traj.servo_torque_nm[:end], traj.servo_velocity_rad_s[:end]
+    work = float(energy.positive_work_j(torque, velocity, dt).sum())
+    copper = float(energy.copper_loss_j(torque, dt, servo.torque_constant_nm_per_a, servo.winding_resistance_ohm).sum())
+    mass = traj.total_mass_kg
+    stored, returned = energy.stored_returned_j(traj.toe_spring_energy_j[: end + 1])
+
+    # Roll-over: the CoP along each foot at the ends of its stances (landing to lift-off).
+    contact, force, along = traj.contact[1 : end + 1], traj.foot_force_n[1 : end + 1], traj.cop_along_foot_m[1 : end + 1]
+    window = max(1, round(energy.ROLLOVER_WINDOW_S / dt))
+    ends = [energy.stance_ends_m(along[:, k], force[:, k], energy.stance_phases(contact[:, k], air_steps), window)
+            for k in range(2)]
+    rollover = energy.rollover_summary(np.vstack(ends), traj.foot_params.length_m)
+
+    # The CoM height over the periodic part against a sinusoid at the step frequency (two steps a cycle).
+    t = traj.time_s[: end + 1]
+    inside = (t >= PERIODIC_S[0]) & (t < PERIODIC_S[1])
+    r2, amplitude = energy.sine_fit(t[inside], traj.com_m[: end + 1][inside, 2], 2.0 / traj.cycle_s)
+    return {
+        "work_j": work,
+        "electrical_j": work + copper,
+        "cost_of_transport": energy.cost_of_transport(work + copper, mass, forward_m),
+        "mechanical_cost_of_transport": energy.cost_of_transport(work, mass, forward_m),
+        "toe_spring_stored_j": stored,
+        "toe_spring_returned_j": returned,
+        **rollover,
+        "com_vertical_sine_r2": r2,
+        "com_vertical_amplitude_mm": amplitude * 1e3,
     }
 
 

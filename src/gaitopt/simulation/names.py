@@ -33,6 +33,8 @@ class ModelIndex:
     #: Position-servo gain of each actuator, N*m/rad, and its torque limit, N*m.
     kp_nm_per_rad: np.ndarray
     torque_limit_nm: np.ndarray
+    #: Damping of each actuator's joint, N*m*s/rad: the servo's back-EMF slope kv (robot.mjcf).
+    damping_nms_per_rad: np.ndarray
 
     @classmethod
     def of(cls, model: mujoco.MjModel) -> "ModelIndex":
@@ -52,6 +54,7 @@ class ModelIndex:
             torso_body=int(model.body("torso").id),
             kp_nm_per_rad=model.actuator_gainprm[:, 0].copy(),
             torque_limit_nm=model.actuator_forcerange[:, 1].copy(),
+            damping_nms_per_rad=model.dof_damping[model.jnt_dofadr[actuator_joint]].copy(),
         )
 
     def columns(self, sensordata: np.ndarray, name: str) -> np.ndarray:

@@ -38,6 +38,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
+from ..gait.functions import CYCLE_S
 from ..gait.space import PAPER_SPACE, GaitSpace
 from ..robot import load_model, robot_params
 from ..robot.mjcf import fixed_pose_deg
@@ -230,7 +231,8 @@ class WalkSimulator:
                 foot=self.foot, settings=s, index=self.index, foot_params=self.params.foot,
                 time_s=arrays[_TIME][i, :rows, 0], qpos=arrays["qpos"][i, :rows], ctrl=ctrl,
                 sensordata=arrays["sensordata"][i, :rows], samples=int(samples[i]), failure=failure[i],
-                total_mass_kg=self.total_mass_kg, x=xs[i], wall_s=elapsed))
+                total_mass_kg=self.total_mass_kg, x=xs[i], wall_s=elapsed, servo_params=self.params.servo,
+                cycle_s=self.space.cycle_s(xs[i]) if len(xs[i]) == self.space.dim else CYCLE_S))
         return out
 
     def _control_rows(self, ctrls, ok, perturbations) -> np.ndarray:

@@ -15,7 +15,9 @@ from functools import cached_property
 
 import numpy as np
 
-from ..robot.parameters import FootParams
+from ..gait.functions import CYCLE_S
+from ..robot.parameters import FootParams, ServoParams
+from .energy import cop_along_foot_m, servo_motion, spring_energy_j
 from .metrics import foot_corners_xy, tilt_deg, yaw_deg
 from .names import ModelIndex
 from .settings import SimSettings
@@ -48,6 +50,10 @@ class Trajectory:
     x: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
     #: Wall time of the rollout that made this walk, its share of the batch, s.
     wall_s: float = 0.0
+    #: Gait cycle of the walked design, s (two steps per cycle).
+    cycle_s: float = CYCLE_S
+    #: The servo model walked (its datasheet figures give the electrical estimate).
+    servo_params: ServoParams = field(default_factory=ServoParams, repr=False)
 
     # -- time ------------------------------------------------------------------------------
     @property
@@ -113,9 +119,14 @@ class Trajectory:
         return self.sole_pos_m[..., :2]
 
     @cached_property
+    def foot_xaxis(self) -> np.ndarray:
+        """Unit x axis (heel to toe) of each foot's sole, world (rows, 2, 3)."""
+        return self._feet("foot_xaxis")
+
+    @cached_property
     def foot_heading_rad(self) -> np.ndarray:
         """Heading of each foot about world z (rows, 2), rad."""
-        xaxis = self._feet("foot_xaxis")
+        xaxis = self.foot_xaxis
         return np.arctan2(xaxis[..., 1], xaxis[..., 0])
 
     @cached_property
@@ -163,6 +174,13 @@ class Trajectory:
         cop[total <= 0.0] = np.nan
         return cop
 
+    @cached_property
+    def cop_along_foot_m(self) -> np.ndarray:
+        """Each foot's CoP measured from its heel's back edge along the sole (rows, 2), m; NaN off the floor."""
+        along = cop_along_foot_m(self.foot_cop_m, self.sole_pos_m, self.foot_xaxis,
+                                 self.foot_params.ankle_from_heel_back_m)
+        return np.where(self.contact, along, np.nan)
+
     @property
     def foot_outline_m(self) -> tuple:
         """Foot outline around the sole point: back, front, half width, m."""
@@ -178,6 +196,19 @@ class Trajectory:
     def toe_angles_deg(self) -> np.ndarray:
         """Toe joint angles (rows, 2 feet, joints per foot), deg; positive bends a toe up."""
         return np.degrees(self.qpos[:, self.index.toe_qpos])
+
+    @property
+    def toe_stiffness_nm_per_rad(self) -> np.ndarray:
+        """Torsion-spring stiffness of each toe joint (2 feet, joints per foot), N*m/rad, from the foot's parameters."""
+        f = self.foot_params
+        n = self.index.toe_qpos.shape[1]
+        per_joint = [f.toe_stiffness_nm_per_rad(j // f.joints_per_toe) for j in range(n)]
+        return np.tile(np.array(per_joint, dtype=float), (2, 1))
+
+    @cached_property
+    def toe_spring_energy_j(self) -> np.ndarray:
+        """Energy in each toe joint's spring, 1/2 k theta^2 (rows, 2, joints per foot), J."""
+        return spring_energy_j(self.toe_stiffness_nm_per_rad, self.qpos[:, self.index.toe_qpos])
 
     # -- servos ----------------------------------------------------------------------------
     @property
@@ -199,6 +230,30 @@ class Trajectory:
     def actuator_force_nm(self) -> np.ndarray:
         """Torque each servo delivers, after its limit (rows, nu), N*m."""
         return self.sensordata[:, self.index.torque_columns()]
+
+    @cached_property
+    def _servo_motion(self) -> tuple[np.ndarray, np.ndarray]:
+        angle = self.qpos[:, self.index.actuator_qpos]
+        return servo_motion(angle, self.ctrl, self.actuator_force_nm, self.dt_s, self.index.damping_nms_per_rad,
+                            self.index.torque_limit_nm)
+
+    @property
+    def servo_velocity_rad_s(self) -> np.ndarray:
+        """Mean angular velocity of each servo joint over each physics step (rows - 1, nu), rad/s; row k: the
+        step from row k to row k + 1."""
+        return self._servo_motion[1]
+
+    @property
+    def servo_torque_nm(self) -> np.ndarray:
+        """The motor's torque of each servo over each physics step (rows - 1, nu), N*m: the actuator's force
+        less the back-EMF slope times the velocity (simulation.energy)."""
+        return self._servo_motion[0]
+
+    @property
+    def servo_power_w(self) -> np.ndarray:
+        """Mechanical power of each servo over each physics step (rows - 1, nu), W: torque * velocity."""
+        torque, velocity = self._servo_motion
+        return torque * velocity
 
     def heading_deg(self) -> np.ndarray:
         """Torso heading about world z, unwrapped (rows,), deg."""
