@@ -17,7 +17,7 @@ from gaitopt.storage.rundb import RunDatabase as DB
 def fast_config(directory):
     """Bookkeeping tests: the fast (unconverged) integrator keeps them quick; physics is tested elsewhere."""
     path = directory / "fast.toml"
-    path.write_text('[simulation]\nintegrator = "implicitfast"\n')
+    path.write_text('[search]\nintegrator = "implicitfast"\ntimestep_s = 0.002\n')
     return path
 
 

@@ -13,8 +13,9 @@ from gaitopt.storage import RunDatabase
 
 # Bookkeeping tests: the fast (unconverged) integrator keeps them quick; physics is tested elsewhere.
 FAST = """
-[simulation]
+[search]
 integrator = "implicitfast"
+timestep_s = 0.002
 [sao]
 batch_size = 4
 min_initial = 12
@@ -173,6 +174,9 @@ def test_rows_record_config_code_version_and_every_simulation(tmp_path, uninterr
 
 
 STAGED = """
+[search]
+integrator = "implicitfast"
+timestep_s = 0.002
 [robust]
 stages = [1, 2, 4]
 holdout_draws = 0

@@ -78,7 +78,7 @@ def test_the_two_settings_are_the_run_configs_search_and_simulation():
     config = RunConfig()
     search, verify = config.problem("search"), config.problem("verify")
     assert search.settings == config.search and verify.settings == config.simulation
-    assert search.settings.integrator == "implicitfast" and verify.settings.integrator == "rk4"
+    assert search.settings.timestep_s == 0.0025 and verify.settings.timestep_s == 0.001
     assert replace(search, settings=verify.settings) == verify  # nothing else differs
     with pytest.raises(ValueError, match="setting"):
         config.problem("fast")

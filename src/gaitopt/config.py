@@ -31,8 +31,11 @@ from .simulation.settings import RANGES as SIM_RANGES
 
 #: Default walk budget of `gaitopt optimize` (chosen so the demo fits in minutes on 2 cores).
 DEFAULT_BUDGET = 600
-#: The search setting (docs/fidelity.md, benchmarks/search_setting.py): implicitfast at 2 ms.
-SEARCH_SETTINGS = SimSettings(integrator="implicitfast", timestep_s=0.002)
+#: The search setting, chosen by benchmarks/search_setting.py (docs/fidelity.md): RK4 at 2.5 ms, the
+#: cheapest measured setting whose robust scores rank a run's candidates as the verify setting does
+#: (Spearman 0.956 over 60 candidates, the top 5 within the verify setting's top 10), at 0.48 of its
+#: cost per walk. implicitfast at 2 ms is 6x cheaper but ranks them worse (0.84, 2 of the top 5).
+SEARCH_SETTINGS = SimSettings(timestep_s=0.0025)
 MAX_BUDGET = 1_000_000
 
 

@@ -130,6 +130,9 @@ def _table(metrics: dict, feasible: bool) -> str:
         lines.append(f"{label:16} {ours:10.3f} {('%.3f' % paper) if paper is not None else '-':>10}  {unit}")
     lines.append(f"{'feasible':16} {str(feasible):>10} {'True':>10}")
     lines.append(f"{'foot slip':16} {metrics.get('slip_mm', math.nan):10.1f} {'-':>10}  mm")
+    lines.append(f"{'steps':16} {metrics.get('steps', 0):10d} {'-':>10}")
+    lines.append(f"{'a foot in air':16} {metrics.get('air_fraction', math.nan) * 100:10.0f} {'-':>10}  % of 0.3-3.3 s")
+    lines.append(f"{'swing clearance':16} {metrics.get('clearance_mm', math.nan):10.1f} {'-':>10}  mm")
     return "\n".join(lines)
 
 
@@ -251,7 +254,7 @@ def _after_run(args, config, problem, out: Path, x, feasible: bool) -> dict:
         from ..verify import verify_design
     except ImportError:
         verify_design = None
-    if verify_design is not None and not args.no_verify and feasible:
+    if verify_design is not None and not args.no_verify:  # an infeasible result is verified too: the user sees why
         v = verify_design(problem, x, draws=config.verify.draws, seed=config.verify.seed)
         write_json(out / "verify.json", v)
         extra["feasible_rate"] = v["feasible_rate"]

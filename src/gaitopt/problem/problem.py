@@ -392,12 +392,13 @@ class RobustGaitProblem(GaitProblem):
     search cannot fit them). Without a batch number (a problem used on its own), every candidate
     shares the draws of `perturbation_seed`.
 
-    Racing in stages: a candidate goes on to the next stage only while it can still beat the
-    incumbent (the best feasible F of the batches before, `for_batch`): after its nominal walk,
-    only if that walk is feasible; after each later stage, only if its `optimistic_objective`
-    (every walk still to run feasible, at its largest Z_f so far) is below the incumbent's F. So a
+    Racing in stages: a candidate goes on to the next stage only while it keeps up and can still
+    beat the incumbent (the best feasible F of the batches before, `for_batch`): the chance
+    constraint must hold on the walks it has run so far (after the nominal walk: that walk is
+    feasible; after 4: at least ceil(0.8 * 4) = 4 of them), and its `optimistic_objective` (every
+    walk still to run feasible, at its largest Z_f so far) must be below the incumbent's F. So a
     candidate that becomes the best has run all K walks, and every other one stops as soon as it
-    cannot win. metrics["n_walks"] says how many walks it cost, and the budget counts exactly those.
+    falls behind or cannot win. metrics["n_walks"] says how many walks it cost, and the budget counts exactly those.
     """
 
     #: Cumulative walks per stage: 1 nominal, then up to 4, then up to 16 (K = 16).
@@ -442,13 +443,15 @@ class RobustGaitProblem(GaitProblem):
         return draw_perturbations(n, model.nbody, model.nu, seed)
 
     def continues(self, walks: list[dict]) -> bool:
-        """Whether a candidate with these walks (nominal first) goes on to its next stage."""
-        if not walks[0]["feasible"]:
+        """Whether a candidate with these walks (nominal first) goes on to its next stage: it keeps up
+        (the chance constraint holds on the walks it has run) and can still beat the incumbent."""
+        penalties, forwards = [w["penalty"] for w in walks], [w["forward_mm"] for w in walks]
+        if not robust_score(penalties, forwards, len(walks), self.quantile, self.chance)["feasible"]:
             return False
         if not math.isfinite(self.incumbent):
             return True
-        return optimistic_objective([w["penalty"] for w in walks], [w["forward_mm"] for w in walks],
-                                    self.walks_per_evaluation, self.quantile, self.chance) < self.incumbent
+        return optimistic_objective(penalties, forwards, self.walks_per_evaluation, self.quantile,
+                                    self.chance) < self.incumbent
 
     def evaluate_batch(self, xs, nthread: int = 1) -> list[dict]:
         """Every candidate's nominal walk in one batch, then each stage's perturbed walks of those still racing."""
