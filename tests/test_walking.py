@@ -145,3 +145,28 @@ def test_stages_are_checked():
     from gaitopt.errors import InputError
     with pytest.raises(InputError, match="robust.stages"):
         load_config(None, {"robust.stages": [1, 4, 4]})
+
+
+def test_a_finished_run_reports_again_without_walking(tmp_path):
+    """Run the same command twice: the second finds the run finished, its verify.json belonging to the
+    same result, and prints the results without a walk (no new row, verify.json untouched)."""
+    import json
+
+    from gaitopt.cli.main import main
+
+    cfg = tmp_path / "cheap.toml"
+    cfg.write_text('objective = "paper"\n[simulation]\nintegrator = "implicitfast"\ntimestep_s = 0.002\n'
+                   '[search]\nintegrator = "implicitfast"\ntimestep_s = 0.002\n[verify]\ndraws = 1\n')
+    out = tmp_path / "run"
+    args = ["optimize", "--method", "random", "--budget", "4", "--workers", "serial", "--config", str(cfg),
+            "--out", str(out), "--no-report", "--json"]
+    assert main(args) == 0
+    verify = out / "verify.json"
+    first, stamp = json.loads(verify.read_text()), verify.stat().st_mtime_ns
+    assert first["x"] == json.loads((out / "best.json").read_text())["x"]
+    with RunDatabase.in_directory(out, readonly=True) as db:
+        rows = [(r.seq, r.objective) for r in db.rows()]
+    assert main(args) == 0
+    assert verify.stat().st_mtime_ns == stamp
+    with RunDatabase.in_directory(out, readonly=True) as db:
+        assert [(r.seq, r.objective) for r in db.rows()] == rows

@@ -30,7 +30,9 @@ from .simulation.perturbations import FACTORS, Perturbation, PerturbationRanges,
 ROBUST_RATE = 0.8
 #: Allowed change when the time step is halved or the contact model swapped: forward mm, lateral mm, yaw deg.
 DT_TOLERANCE = {"forward_mm": 5.0, "lateral_mm": 5.0, "yaw_deg": 1.0}
-SPREAD_KEYS = ("forward_mm", "lateral_mm", "yaw_deg", "com_height_mm", "slip_mm")
+SPREAD_KEYS = ("forward_mm", "lateral_mm", "yaw_deg", "com_height_mm", "slip_mm", "steps", "air_fraction",
+               "clearance_mm", "cost_of_transport", "rollover_share", "heel_strike_share", "toe_off_share",
+               "com_vertical_sine_r2")
 #: Lateral pushes tried, N, each for PUSH_DURATION_S at PUSH_START_S, both directions.
 PUSH_FORCES_N = (0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0)
 PUSH_DURATION_S = 0.1
@@ -52,13 +54,15 @@ def scalars(metrics: dict) -> dict:
     return {k: v for k, v in metrics.items() if isinstance(v, (int, float, bool, str)) and k != "wall_s"}
 
 
-def _walk_all(problem: GaitProblem, x: np.ndarray, perturbations: list[Perturbation]) -> list[dict]:
+def _walk_all(problem: GaitProblem, x: np.ndarray, perturbations: list[Perturbation], tick=None) -> list[dict]:
     sim = problem.simulator()
     out = []
     for start in range(0, len(perturbations), _CHUNK):
         chunk = perturbations[start : start + _CHUNK]
         out.extend(problem.score_walks(sim.walk_batch([x] * len(chunk), nthread=available_cores(),
                                                       perturbations=chunk)))
+        if tick is not None:
+            tick(len(chunk))
     return out
 
 
@@ -70,7 +74,7 @@ def _within(changes: dict) -> bool:
     return all(changes[k] <= tol for k, tol in DT_TOLERANCE.items())
 
 
-def largest_push_survived(problem: GaitProblem, x: np.ndarray) -> float:
+def largest_push_survived(problem: GaitProblem, x: np.ndarray, tick=None) -> float:
     """Largest lateral impulse, N*s, that the gait survives from both sides (0 when none).
 
     Survives: the walk completes all its samples and ends upright (CoM above Y_min); pushes
@@ -78,7 +82,7 @@ def largest_push_survived(problem: GaitProblem, x: np.ndarray) -> float:
     """
     pushes = [Perturbation(push_n=sign * f, push_start_s=PUSH_START_S, push_duration_s=PUSH_DURATION_S)
               for f in PUSH_FORCES_N for sign in (1.0, -1.0)]
-    runs = _walk_all(problem, x, pushes)
+    runs = _walk_all(problem, x, pushes, tick)
     best = 0.0
     for k, force in enumerate(PUSH_FORCES_N):
         pair = runs[2 * k : 2 * k + 2]
@@ -95,33 +99,46 @@ def factors_for(problem: GaitProblem) -> tuple[str, ...]:
     return tuple(f for f in FACTORS if f != "gyro" or problem.space.stabilizer != "none")
 
 
-def verify_design(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, factor_draws: int = 10) -> dict:
+def verify_design(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, factor_draws: int = 10,
+                  progress=None) -> dict:
     """Re-simulate x (problem units, deg) under the checks of the module docstring; a JSON-ready report.
 
     `problem` gives the walk: foot, physics (the verify setting), servo model, design space and
     constraints; each walk is scored as a single walk of the paper's problem with those constraints.
+    `progress(done, total)`, if given, is called as the walks finish (counted in walks).
     """
     problem = problem.single_walk()
     settings = problem.settings
     x = np.asarray(x, dtype=float)
+    factor_draws = min(factor_draws, draws)  # the one-factor walks reuse the joint draws' values
+    total = 3 + draws + len(factors_for(problem)) * factor_draws + 2 * len(PUSH_FORCES_N)
+    done = 0
+
+    def tick(n: int) -> None:
+        nonlocal done
+        done += n
+        if progress is not None:
+            progress(min(done, total), total)
+
     nominal = problem.evaluate(x)
     half = problem.with_settings(settings.halved()).evaluate(x)
     other_settings = settings.other_contact_model()
     other = problem.with_settings(other_settings).evaluate(x)
+    tick(3)
     dt_change, contact_change = _changes(half, nominal), _changes(other, nominal)
     model = problem.simulator().model
-    factor_draws = min(factor_draws, draws)  # the one-factor walks reuse the joint draws' values
     perturbations = draw_perturbations(draws, model.nbody, model.nu, seed)
-    runs = _walk_all(problem, x, perturbations[:draws])
+    runs = _walk_all(problem, x, perturbations[:draws], tick)
     rate = float(np.mean([r["feasible"] for r in runs])) if runs else float("nan")
     by_factor = {}
     for factor in factors_for(problem):
-        factor_runs = _walk_all(problem, x, [only_factor(p, factor) for p in perturbations[:factor_draws]])
+        factor_runs = _walk_all(problem, x, [only_factor(p, factor) for p in perturbations[:factor_draws]], tick)
         by_factor[factor] = float(np.mean([r["feasible"] for r in factor_runs])) if factor_runs else float("nan")
     weakest = min(by_factor, key=by_factor.get) if by_factor else ""
     dt_ok, contact_ok = _within(dt_change), _within(contact_change) and other["feasible"] == nominal["feasible"]
     report = {
         "foot": problem.foot,
+        "x": [float(v) for v in x],
         "settings": problem.describe(),
         "draws": draws,
         "seed": seed,
@@ -136,7 +153,7 @@ def verify_design(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, f
         "feasible_rate": rate,
         "by_factor": by_factor,
         "weakest_factor": weakest,
-        "push_impulse_survived_ns": largest_push_survived(problem, x),
+        "push_impulse_survived_ns": largest_push_survived(problem, x, tick),
         "verdict": "robust" if runs and rate >= ROBUST_RATE and dt_ok and contact_ok else "fragile",
         "ranges": asdict(PerturbationRanges()),
     }

@@ -248,27 +248,59 @@ def _choose(config, judged, store, quiet: bool) -> dict:
 
 
 def _after_run(args, config, problem, out: Path, x, feasible: bool) -> dict:
-    """Verification (at the verify setting, `problem`) and report."""
+    """Verification (at the verify setting, `problem`) and report; a finished run's verify.json and
+    report are used as they are when they belong to this result (same design, draws and seed)."""
+    import json
+
     extra: dict = {}
     try:
         from ..verify import verify_design
     except ImportError:
         verify_design = None
     if verify_design is not None and not args.no_verify:  # an infeasible result is verified too: the user sees why
-        v = verify_design(problem, x, draws=config.verify.draws, seed=config.verify.seed)
-        write_json(out / "verify.json", v)
+        path = out / "verify.json"
+        v = json.loads(path.read_text()) if path.exists() else {}
+        same = (v.get("x") == [float(a) for a in x] and v.get("draws") == config.verify.draws
+                and v.get("seed") == config.verify.seed and v.get("settings") == problem.describe())
+        if not same:
+            v = verify_design(problem, x, draws=config.verify.draws, seed=config.verify.seed,
+                              progress=None if args.json else _walks_bar("verify"))
+            write_json(path, v)
         extra["feasible_rate"] = v["feasible_rate"]
         extra["verified_forward_median_mm"] = v["forward_mm"]["median"]
+        extra["verified_slip_median_mm"] = v["slip_mm"]["median"]
         extra["contact_model_within_tolerance"] = v["contact_model_within_tolerance"]
         extra["weakest_factor"] = v["weakest_factor"]
         extra["verdict"] = v["verdict"]
     try:
-        from ..report.html import write_report
+        from ..report.html import PAGE, REPORT_DIR, write_report
     except ImportError:
         write_report = None
     if write_report is not None and not args.no_report:
-        extra["report"] = str(write_report(out))
+        facts = out / REPORT_DIR / "report.json"
+        done = json.loads(facts.read_text()) if facts.exists() else {}
+        fresh = (done.get("x_deg") == [float(a) for a in x] and (out / REPORT_DIR / PAGE).exists()
+                 and (out / "verify.json").exists() and facts.stat().st_mtime >= (out / "verify.json").stat().st_mtime)
+        extra["report"] = str(out / REPORT_DIR / PAGE) if fresh else str(write_report(out))
     return extra
+
+
+def _walks_bar(label: str):
+    """A tqdm bar counted in walks, as a progress callback(done, total)."""
+    from tqdm import tqdm
+
+    bar = None
+
+    def update(done: int, total: int) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = tqdm(total=total, unit="walk", desc=label, file=sys.stderr, dynamic_ncols=True)
+        bar.n = done
+        bar.refresh()
+        if done >= total:
+            bar.close()
+
+    return update
 
 
 class _progress_bar:
@@ -296,7 +328,7 @@ def cmd_verify(args) -> int:
     draws = parse_number("draws", args.draws, int, 0, 10000)
     seed = parse_number("seed", args.seed, int, 0, 2**32 - 1)
     x, problem, source = load_gait(args, allow_default=False)
-    report = verify_design(problem, x, draws=draws, seed=seed)
+    report = verify_design(problem, x, draws=draws, seed=seed, progress=None if args.json else _walks_bar("verify"))
     if args.run_dir:
         write_json(Path(args.run_dir) / "verify.json", report)
     if args.json:
