@@ -33,7 +33,7 @@ STABILIZER_PERIOD_S = 0.01
 
 #: The extra variables of each extension: name, unit, default bounds (low, high), neutral value.
 CLEARANCE_VARIABLES = (("e3", "deg", (-8.0, 8.0), 0.0), ("e4", "deg", (-5.0, 5.0), 0.0))
-CYCLE_VARIABLES = (("cycle_s", "s", (0.8, 1.6), CYCLE_S),)
+CYCLE_VARIABLES = (("cycle_s", "s", (0.6, 1.6), CYCLE_S),)
 #: Gyro gains: command change (deg) per torso rate (deg/s) of each joint group, s.
 GYRO_VARIABLES = (
     ("gyro_pitch_hip_s", "s", (-0.05, 0.05), 0.0),
