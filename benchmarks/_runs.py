@@ -50,7 +50,7 @@ def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, work
            "search_settings": problem.describe(), "verify_settings": judged.describe(),
            "x": [float(v) for v in chosen["x"]], "search_s": search_s, "choose_s": choose_s}
     tick = time.perf_counter()
-    if chosen["feasible"] or result.feasible:
+    if draws:  # an infeasible result is verified too, as `gaitopt optimize` does
         v = verify_design(judged, chosen["x"], draws=draws)
         row.update(verified_feasible_rate=v["feasible_rate"], verified_forward_median_mm=v["forward_mm"]["median"],
                    dt_half_ok=v["dt_half_within_tolerance"], contact_model_ok=v["contact_model_within_tolerance"],

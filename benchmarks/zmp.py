@@ -27,12 +27,14 @@ from dataclasses import replace
 
 import numpy as np
 
+from gaitopt.config import RunConfig
 from gaitopt.gait.params_io import load_params
+from gaitopt.problem.problem import GaitProblem
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.simulation import SimSettings, WalkSimulator, walk_metrics
 from gaitopt.simulation.perturbations import draw_perturbations
 from gaitopt.zmp import fit_walk, plan_walk, require_placo
-from gaitopt.zmp.evaluate import paper_feasible, walk_zmp
+from gaitopt.zmp.evaluate import walk_zmp
 from gaitopt.zmp.plan import ZmpParams
 
 SEED = 12345
@@ -50,25 +52,31 @@ def _design_walker(x):
     return walker
 
 
+#: The paper's problem, and the default problem's per-walk constraints (walking required), to score each walk.
+PAPER, WALKING = GaitProblem(), RunConfig().problem().single_walk()
+
+
 def _row(label: str, walker, effort: str, sims: dict, perturbations, zmp: bool) -> dict:
     nominal_sim = sims["nominal"]
-    standing = nominal_sim.standing_com_height_mm
     m = walker(nominal_sim)
     row = {"gait": label, "setup_effort": effort, **{k: m[k] for k in (
         "forward_mm", "lateral_mm", "yaw_deg", "com_height_mm", "steps", "slip_mm", "samples", "failure",
-        "cop_margin_mm", "torque_ratio")}, "feasible": paper_feasible(m, standing)}
+        "cop_margin_mm", "torque_ratio", "air_fraction", "clearance_mm", "cost_of_transport")},
+        "feasible": PAPER.score(m)["feasible"], "walking_feasible": WALKING.score(m)["feasible"]}
     for name in ("dt_half", "contact"):
         other = walker(sims[name])
         row[f"{name}_forward_mm"] = other["forward_mm"]
-        row[f"{name}_feasible"] = paper_feasible(other, standing)
+        row[f"{name}_feasible"] = PAPER.score(other)["feasible"]
+        row[f"{name}_walking_feasible"] = WALKING.score(other)["feasible"]
     runs = []
     for p in perturbations:
         if zmp:
             p = replace(p, design_noise_deg=())
         pm = walker(nominal_sim, p)
-        runs.append((paper_feasible(pm, standing), pm["forward_mm"]))
-    row["perturbed_feasible_rate"] = float(np.mean([f for f, _ in runs])) if runs else float("nan")
-    row["perturbed_median_forward_mm"] = float(np.median([z for _, z in runs])) if runs else float("nan")
+        runs.append((PAPER.score(pm)["feasible"], WALKING.score(pm)["feasible"], pm["forward_mm"]))
+    row["perturbed_feasible_rate"] = float(np.mean([f for f, _, _ in runs])) if runs else float("nan")
+    row["perturbed_walking_feasible_rate"] = float(np.mean([w for _, w, _ in runs])) if runs else float("nan")
+    row["perturbed_median_forward_mm"] = float(np.median([z for *_, z in runs])) if runs else float("nan")
     return row
 
 
@@ -116,18 +124,21 @@ def main(argv=None) -> int:
           f"{walk.planned_forward_mm:.1f} mm, planned ZMP >= {walk.zmp_inside_mm.min():.1f} mm inside its support; "
           f"Eq. 1 fit RMS residual {' / '.join(f'{v:.1f}' for v in fit.rms_deg)} deg (roll/hip/knee/ankle)")
     print()
-    print("| gait | Z_f mm | X_f mm | R_f deg | Y_f mm | steps | slip mm | N | feasible | dt/2 Z_f (feasible) "
-          "| other contact Z_f (feasible) | perturbed feasible | perturbed median Z_f | setup effort |")
-    print("|---" * 14 + "|")
+    print("feasible: the paper's constraints / the default problem's (walking required: steps, air, clearance, slip)")
+    print("| gait | Z_f mm | X_f mm | R_f deg | Y_f mm | steps | air | clearance mm | slip mm | N | feasible "
+          "| dt/2 Z_f (feasible) | other contact Z_f (feasible) | perturbed feasible | perturbed median Z_f "
+          "| cost of transport | setup effort |")
+    print("|---" * 17 + "|")
     yes = {True: "yes", False: "no"}
     for r in rows:
         n = f"{r['samples']}" + ("" if r["samples"] == 240 else f" ({r['failure']})")
         print(f"| {r['gait']} | {r['forward_mm']:.1f} | {r['lateral_mm']:.1f} | {r['yaw_deg']:.2f} | "
-              f"{r['com_height_mm']:.1f} | {r['steps']} | {r['slip_mm']:.1f} | {n} | {yes[r['feasible']]} | "
-              f"{r['dt_half_forward_mm']:.1f} ({yes[r['dt_half_feasible']]}) | "
-              f"{r['contact_forward_mm']:.1f} ({yes[r['contact_feasible']]}) | "
-              f"{100 * r['perturbed_feasible_rate']:.0f} % | {r['perturbed_median_forward_mm']:.1f} | "
-              f"{r['setup_effort']} |")
+              f"{r['com_height_mm']:.1f} | {r['steps']} | {r['air_fraction']:.2f} | {r['clearance_mm']:.1f} | "
+              f"{r['slip_mm']:.1f} | {n} | {yes[r['feasible']]} / {yes[r['walking_feasible']]} | "
+              f"{r['dt_half_forward_mm']:.1f} ({yes[r['dt_half_feasible']]} / {yes[r['dt_half_walking_feasible']]}) | "
+              f"{r['contact_forward_mm']:.1f} ({yes[r['contact_feasible']]} / {yes[r['contact_walking_feasible']]}) | "
+              f"{100 * r['perturbed_feasible_rate']:.0f} % / {100 * r['perturbed_walking_feasible_rate']:.0f} % | "
+              f"{r['perturbed_median_forward_mm']:.1f} | {r['cost_of_transport']:.1f} | {r['setup_effort']} |")
     return 0
 
 

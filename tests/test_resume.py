@@ -173,24 +173,13 @@ def test_rows_record_config_code_version_and_every_simulation(tmp_path, uninterr
     assert np.isfinite(r.objective)
 
 
-STAGED = """
-[search]
-integrator = "implicitfast"
-timestep_s = 0.002
+#: The robust objective in three racing stages, walking not required (bookkeeping: any gait will do).
+STAGED = FAST + """
 [robust]
 stages = [1, 2, 4]
 holdout_draws = 0
 [walking]
 required = false
-[sao]
-batch_size = 4
-min_initial = 12
-initial_fraction = 0.0
-de_maxiter = 15
-[sao.surrogate]
-n_models = 2
-first_epochs = 100
-refit_epochs = 20
 """
 STAGED_BUDGET = 80
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 import shlex
 import sqlite3
 import sys
@@ -11,7 +10,7 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
-from .common import (FEET, add_gait_arguments, load_gait, parse_number, print_json, servo_overrides,
+from .common import (FEET, add_gait_arguments, check_out_dir, load_gait, parse_number, print_json, servo_overrides,
                      write_json)
 from ..optimizers.minimize import METHODS
 from ..problem.ranking import total_walks
@@ -57,23 +56,6 @@ def register(sub) -> None:
     p.add_argument("--seed", type=str, default="12345", help="seed of the perturbations")
     p.add_argument("--json", action="store_true", help="one JSON object")
     p.set_defaults(func=cmd_verify)
-
-
-def _check_out_dir(out: Path) -> None:
-    if out.exists() and not out.is_dir():
-        raise InputError(f"out: '{out}' exists and is not a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"out: cannot create '{out}': {exc.strerror}") from None
-    if not os.access(out, os.W_OK):
-        raise InputError(f"out: '{out}' is not writable")
-    probe = out / ".write-test"
-    try:
-        probe.write_bytes(b"0" * 4096)
-        probe.unlink()
-    except OSError as exc:
-        raise InputError(f"out: cannot write in '{out}': {exc.strerror}") from None
 
 
 def _resume_or_start(store, config, force: bool) -> bool:
@@ -168,7 +150,7 @@ def cmd_optimize(args) -> int:
 
         parse_scheduler(config.scheduler)
     out = Path(args.out)
-    _check_out_dir(out)
+    check_out_dir(out)
     problem = config.problem("search")  # candidates are walked at the search setting
     judged = config.problem("verify")    # every reported gait at the verify setting
     store = RunDatabase.in_directory(out)

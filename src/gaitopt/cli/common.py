@@ -8,6 +8,7 @@ or by neither (the documented default gait); `--config FILE` sets the physics fr
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 from ..errors import InputError
@@ -130,3 +131,21 @@ def load_servo(args):
     """The servo model of `--servo FILE`, or None (the datasheet defaults)."""
     path = getattr(args, "servo", None)
     return None if path is None else servo_from_file(path)
+
+
+def check_out_dir(out: Path) -> None:
+    """Create DIR if needed and check that it is a writable directory; InputError naming `out` otherwise."""
+    if out.exists() and not out.is_dir():
+        raise InputError(f"out: '{out}' exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"out: cannot create '{out}': {exc.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise InputError(f"out: '{out}' is not writable")
+    probe = out / ".write-test"
+    try:
+        probe.write_bytes(b"0" * 4096)
+        probe.unlink()
+    except OSError as exc:
+        raise InputError(f"out: cannot write in '{out}': {exc.strerror}") from None

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import InputError
-from .common import FEET, parse_number, print_json, write_json
+from .common import FEET, check_out_dir, parse_number, print_json, write_json
 
 #: Flag -> (ZmpParams field, type, unit for the help).
 _FLAGS = {
@@ -81,12 +80,7 @@ def _write(out: Path, walk, result: dict) -> list[Path]:
     from ..gait.params_io import save_params
     from ..gait.space import PAPER_SPACE, GaitSpace
 
-    if out.exists() and not out.is_dir():
-        raise InputError(f"out: '{out}' exists and is not a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"out: cannot create '{out}': {exc.strerror}") from None
+    check_out_dir(out)
     frames = out / "zmp_walk.json"
     write_json(frames, _frames_payload(walk, result))
     fit = result["fit"]
