@@ -1,7 +1,7 @@
 """Figures, video, HTML report (in headless Chromium) and viewer (under Xvfb), from a small stored run.
 
 The stored run is made here, at test time, by `gaitopt optimize`: two tiny runs (random search and
-CMA-ES, 6 simulations each) in a narrow box around the default gait, so most designs are feasible.
+CMA-ES, 6 walks each) in a narrow box around the default gait, so most designs are feasible.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ REPORT_VIDEO_S = 1.0
 
 @pytest.fixture(scope="module")
 def runs_dir(tmp_path_factory):
-    """A folder holding two stored runs (random, cmaes) of BUDGET simulations each."""
+    """A folder holding two stored runs (random, cmaes) of BUDGET walks each."""
     root = tmp_path_factory.mktemp("runs")
     config = root / "narrow.toml"
     config.write_text("[bounds]\n" + "".join(f"{n} = [{v - 0.4:.3f}, {v + 0.4:.3f}]\n"

@@ -1,7 +1,7 @@
 """The paper's figures (Figs. 5-7) and two more, from a run directory: matplotlib Agg, PNG and SVG.
 
 - Fig. 5 `fig5_convergence`: best feasible objective F and the forward distance Z_f of that design
-  against the number of simulations, a line per run, the paper's optimum as reference;
+  against the number of walks, a line per run, the paper's optimum as reference;
 - Fig. 6 `fig6_com`: CoM of the best gait, forward, lateral and height against time, and top view;
 - Fig. 7 `fig7_waveforms`: the gait functions over one cycle, commanded and measured, both legs;
 - `fig_contact`: which foot touches the floor when (gait phases) and the floor's normal force;
@@ -72,14 +72,14 @@ def _shade_phases(ax, duration_s: float) -> None:
 
 
 def convergence_figure(runset) -> Figure:
-    """Fig. 5: best feasible F (top) and Z_f of that design (bottom) against simulations, per run."""
+    """Fig. 5: best feasible F (top) and Z_f of that design (bottom) against walks, per run."""
     fig = _figure("fig5_convergence")
     ax_f, ax_z = fig.subplots(2, 1, sharex=True)
     for k, run in enumerate(runset.runs):
         h = run.history()
         colour = f"C{k % 10}"
         n_feasible = sum(1 for r in run.rows if r.status == "ok" and r.feasible)
-        label = f"{run.label}: {len(run.rows)} simulations, {n_feasible} feasible"
+        label = f"{run.label}: {len(run.rows)} evaluations, {n_feasible} feasible"
         finite = np.isfinite(h["objective"])
         if finite.any():
             ax_f.step(h["n_walks"][finite], h["objective"][finite], where="post", color=colour, lw=1.6, label=label)
@@ -95,11 +95,11 @@ def convergence_figure(runset) -> Figure:
     ax_f.axhline(-PAPER_FORWARD_MM, color="k", ls="--", lw=1, label=f"paper: F = -Z_f = {-PAPER_FORWARD_MM:.2f} mm")
     ax_z.axhline(PAPER_FORWARD_MM, color="k", ls="--", lw=1, label=f"paper: Z_f = {PAPER_FORWARD_MM:.2f} mm")
     ax_f.set_ylabel("best feasible objective F = -Z_f + 1000 P")
-    ax_f.set_title("Fig. 5  Convergence: best feasible objective against simulations")
+    ax_f.set_title("Fig. 5  Convergence: best feasible objective against walks")
     ax_f.legend(loc="upper right")
     ax_z.set_ylabel("forward distance Z_f, mm")
     ax_z.set_xlabel("walks")
-    ax_z.set_title("Forward distance of the best feasible design (dots: every simulation, faint = infeasible)")
+    ax_z.set_title("Forward distance of the best feasible design (dots: every evaluation, faint = infeasible)")
     rows = [r for run in runset.runs for r in run.rows if r.status == "ok"]
     z_values = [r.metrics.get("forward_mm") for r in rows if r.feasible] or [r.metrics.get("forward_mm") for r in rows]
     z_values = [v for v in z_values if v is not None and math.isfinite(v)]

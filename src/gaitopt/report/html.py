@@ -111,8 +111,8 @@ def _results_table(metrics: dict, objective: float, feasible: bool) -> str:
 
 def _runs_table(runset, root: Path) -> str:
     out = ["<table id=\"runs\"><tr><th class=l>run</th><th class=l>folder</th><th>seed</th><th>budget</th>"
-           "<th>simulations</th><th>failed</th><th>feasible</th><th>best F</th><th>its Z_f, mm</th>"
-           "<th>wall time, s</th><th>s per simulation</th></tr>"]
+           "<th>evaluations</th><th>failed</th><th>feasible</th><th>best F</th><th>its Z_f, mm</th>"
+           "<th>wall time, s</th><th>s per evaluation</th></tr>"]
     for run in runset.runs:
         best = run.best()
         summary = run.info.get("summary", {})
@@ -168,7 +168,7 @@ def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_W
     runset = find_runs(root)
     run, row = runset.best()
     if row is None:
-        raise InputError(f"run_dir: '{root}' holds no finished simulation yet")
+        raise InputError(f"run_dir: '{root}' holds no finished evaluation yet")
     out = root / REPORT_DIR
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -241,7 +241,7 @@ def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay
              f"<title>{_e(title)}</title><style>{_CSS}</style></head><body><main>",
              f"<h1>{_e(title)}</h1>",
              f"<p class=sub>KHR-3HV, {_e(run.foot)} foot; {len(runset.runs)} run(s): {_e(methods)}. "
-             f"Best design from <b>{_e(run.label)}</b>, simulation #{row.seq}. "
+             f"Best design from <b>{_e(run.label)}</b>, evaluation #{row.seq}. "
              f"gaitopt {_e(__version__)}, MuJoCo {_e(mujoco.__version__)}; run started {_e(_utc(run.info.get('created')))}; "
              f"page written {_e(_utc(time.time()))}.</p>"]
     for w in warnings:
@@ -285,15 +285,15 @@ def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay
 
     captions = {
         "fig5_convergence": "Fig. 5: convergence. Best feasible objective F and the forward distance of that design "
-                            "against the number of simulations, one line per run; dashed: the paper's optimum.",
+                            "against the number of walks, one line per run; dashed: the paper's optimum.",
         "fig6_com": "Fig. 6: CoM trajectory of the best gait, forward, lateral and height against time, and top view.",
         "fig7_waveforms": "Fig. 7: gait functions over one cycle, commanded (servo targets) and measured (joint angles), "
                           "both legs.",
         "fig_contact": "Gait phases: when each foot touches the floor, and the floor's normal force on each foot.",
-        "fig_robustness": "Distance against robustness: every candidate's nominal Z_f against the share of its K "
-                          "walks (nominal and perturbed, common random numbers) in which the constraints hold "
-                          "(robust objective; a candidate stopped after its nominal walk counts 0); and the best "
-                          "gait's walks under gaitopt verify's perturbations.",
+        "fig_robustness": "Distance against robustness: every candidate's nominal Z_f (search setting) against the "
+                          "share of the walks it ran (nominal, then its batch's perturbations, up to K) in which the "
+                          "constraints hold (robust objective; racing stops a candidate early); and the best gait's "
+                          "walks under gaitopt verify's perturbations at the verify setting.",
         "fig_cop": "Centre of pressure (sum of normal force times contact point over the sum of normal forces, from "
                    "MuJoCo's contacts), which is the ZMP on flat ground, against the support polygon of the feet on "
                    "the floor. The paper avoids ZMP design; this is what its kind of gait does to the ZMP.",
@@ -329,8 +329,8 @@ def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay
     summary = run.info.get("summary", {})
     sims = [r.wall_s for r in run.rows if r.wall_s > 0]
     timing_rows = [("optimization wall time (best run), s", _num(summary.get("wall_s"), 1)),
-                   ("simulations in the best run", str(len(run.rows))),
-                   ("mean time per simulation, s", _num(np.mean(sims) if sims else None, 3)),
+                   ("evaluations in the best run", str(len(run.rows))),
+                   ("mean time per evaluation, s", _num(np.mean(sims) if sims else None, 3)),
                    ("this walk, MuJoCo rollout, s", _num(rec.wall_s, 3))]
     timing_rows += [(k, _num(v, 3)) for k, v in timings.items()]
     parts.append(_kv_table(timing_rows, "timings"))
