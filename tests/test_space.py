@@ -14,7 +14,6 @@ from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.problem.problem import GaitProblem
 from gaitopt.simulation.metrics import walk_metrics
 from gaitopt.simulation.rollout import WalkSimulator
-from gaitopt.simulation.settings import SimSettings
 
 EVERYTHING = GaitSpace(clearance=True, free_cycle=True, stabilizer="gyro")
 
