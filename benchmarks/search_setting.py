@@ -37,6 +37,7 @@ from gaitopt.problem import ranking
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.problem.problem import robust_score
 from gaitopt.simulation import SimSettings
+from gaitopt.simulation.perturbations import draw_perturbations
 from gaitopt.storage import RunDatabase
 
 VERIFY = SimSettings()
@@ -84,7 +85,7 @@ def scores(settings: SimSettings, designs, n_draws: int, workers: int) -> dict:
     """Robust F of each design under `settings`: the nominal walk and n_draws common draws."""
     problem = replace(RunConfig().problem(), settings=settings)
     sim = problem.simulator()
-    draws = [None] + problem._draws(n_draws, 777)
+    draws = [None] + draw_perturbations(n_draws, sim.model.nbody, sim.model.nu, 777)
     sim.walk(DEFAULT_GAIT)  # warm up before timing
     start = time.perf_counter()
     walked = problem.score_walks(sim.walk_batch([x for x in designs for _ in draws], nthread=workers,

@@ -375,11 +375,6 @@ def to_dict(obj) -> dict:
     return obj
 
 
-def from_dict(data: dict) -> RunConfig:
-    """Inverse of `to_dict` (for a config stored in a run database; older layouts read too)."""
-    return _build(RunConfig, _current_layout(data))
-
-
 def _current_layout(data: dict) -> dict:
     """A stored config in today's layout: the design space moved from `simulation.gait` to `gait`."""
     data = dict(data or {})
@@ -405,11 +400,6 @@ def stored_config(config: dict | None) -> RunConfig:
         return out
 
     return _build(RunConfig, known(RunConfig, data))
-
-
-def stored_settings(config: dict | None) -> SimSettings:
-    """The physics of a stored run config (its 'simulation' table)."""
-    return stored_config(config).simulation
 
 
 _ = SurrogateOptions  # referenced through SaoOptions.surrogate
