@@ -102,6 +102,23 @@ def sim():
     return WalkSimulator("toed")
 
 
+@pytest.mark.parametrize("rand_seed", [101, 108])
+def test_plan_does_not_depend_on_the_c_library_rand_state(walk, rand_seed):
+    """placo's initial-pose solve draws noise from rand(); before the IK started from a crouch, these two
+    rand() states gave other branches (knee at its -5 deg stop; a shallower crouch), and a walk depended
+    on what had run before it in the process (it failed CI once)."""
+    import ctypes
+
+    from gaitopt.zmp import plan_walk
+
+    try:
+        libc = ctypes.CDLL(None)
+        libc.srand(rand_seed)
+    except (OSError, AttributeError):
+        pytest.skip("no C library srand() to set on this platform")
+    np.testing.assert_allclose(plan_walk(ZmpParams()).joints_deg, walk.joints_deg, atol=1e-6)
+
+
 def test_plan_commands_stay_inside_joint_limits_and_servo_speed(walk, sim):
     from gaitopt.zmp import zmp_leg_commands_deg
 

@@ -43,7 +43,7 @@ from ..errors import InputError
 from ..gait.functions import LEG_COMMAND_NAMES
 from ..robot.mjcf import fixed_pose_deg
 from ..robot.model import load_model, robot_params as default_robot_params
-from ..robot.parameters import RobotParams, servo_joint_names
+from ..robot.parameters import SIDES, RobotParams, servo_joint_names
 from ..robot.urdf import FOOT_FRAMES, support_rectangle_m, urdf_xml
 from ._placo import require_placo
 
@@ -69,6 +69,11 @@ IK_ITERATIONS = 2
 #: the feet spacing less this, m (67 mm of the 78 mm sole; conservative, the ZMP stays nearer the
 #: sole's middle).
 PLANNER_OVERLAP_MARGIN_M = 0.0205
+#: Leg pose the whole-body IK starts from, deg (hip pitch, knee pitch, ankle pitch, both legs): the crouch
+#: the walk's CoM height needs, roughly. From straight legs (a singularity) placo's initial-pose solve
+#: adds noise drawn from the C library's rand(), and in about 7 % of rand() states it settled on a wrong
+#: branch (knee at its -5 deg stop, or a shallower crouch), so a walk depended on what ran before it.
+IK_START_LEG_DEG = {"hip_pitch": 30.0, "knee_pitch": 60.0, "ankle_pitch": 30.0}
 GRAVITY_M_S2 = 9.81
 
 
@@ -301,6 +306,10 @@ def plan_walk(zp: ZmpParams | None = None, foot: str = "toed", params: RobotPara
     hold.set_joints(fixed)
     hold.configure("fixed_pose", "hard", 1.0)
 
+    for side in SIDES:
+        for joint, angle_deg in IK_START_LEG_DEG.items():
+            robot.set_joint(f"{side}_{joint}", math.radians(angle_deg))
+    robot.update_kinematics()
     T_left = np.eye(4)
     T_left[:2, 3] = feet["left"]
     tasks.reach_initial_pose(T_left, spacing_m, hp.walk_com_height, hp.walk_trunk_pitch)
