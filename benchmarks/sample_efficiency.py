@@ -11,14 +11,17 @@ DIR/<foot>/<objective>/<prior|no-prior>/<variant>/seed<S>-budget<B>/run.db: runn
 again resumes unfinished runs, only reads finished ones, and reuses each run's verification
 (verify.json beside it). Per variant, median [min - max] over seeds of:
 
-- first feasible: the simulation (walk, 1-based) after which the run holds a gait that satisfies
-  every constraint;
-- to Z_f >= 178 mm: the simulation after which it holds a feasible gait that walks at least the
-  paper's 177.96 mm (for the robust objective: whose low quantile of Z_f does); a run that never
-  gets there counts as "> B";
-- best feasible Z_f, mm, after all B simulations;
-- verified: the feasible rate of the run's final (best) gait under `--verify-samples` perturbed
-  walks (gaitopt.verify.verify_design, seed 12345);
+Every run searches at the search setting (`[search]`, unless --integrator/--timestep say otherwise)
+and its final gait is verified at the verify setting (`[simulation]`), as `gaitopt optimize` does.
+
+- first feasible: the walk (1-based) after which the run holds a gait that satisfies every
+  constraint, and the wall time until then (s, from the run database's timestamps);
+- to Z_f >= 178 mm: the walk after which it holds a feasible gait that walks at least the
+  paper's 177.96 mm (for the robust objective: whose low quantile of Z_f does), and the wall
+  time until then; a run that never gets there counts as "> B" walks and "never";
+- best feasible Z_f, mm, after all B walks, at the search setting;
+- verified: the feasible rate and median Z_f of the run's final (best) gait under `--verify-samples`
+  perturbed walks at the verify setting (gaitopt.verify.verify_design, seed 12345);
 - ask/tell overhead: the method's own time per simulation, ms: wall time of the run minus the time
   it waited on simulations (submitting and collecting them), over the simulations it ran. It
   includes the run database's bookkeeping, which every method shares.
@@ -115,12 +118,16 @@ def objective_name(problem: GaitProblem) -> str:
     return "robust" if int(getattr(problem, "walks_per_evaluation", 1)) > 1 else "paper"
 
 
-def make_problem(objective: str, foot: str, integrator: str | None, timestep_s: float | None) -> GaitProblem:
-    """The benchmark's problem: `gaitopt optimize`'s for that objective, foot and physics (else defaults)."""
+def make_problems(objective: str, foot: str, integrator: str | None = None,
+                  timestep_s: float | None = None) -> tuple[GaitProblem, GaitProblem]:
+    """The benchmark's problems, `gaitopt optimize`'s for that objective and foot: the one searched (at
+    the search setting, or the integrator and time step given) and the one each final gait is judged by
+    (at the verify setting)."""
     config = RunConfig()
     changes = {k: v for k, v in (("integrator", integrator), ("timestep_s", timestep_s)) if v is not None}
-    return dataclasses.replace(config, objective=objective, foot=foot,
-                               simulation=dataclasses.replace(config.simulation, **changes)).problem()
+    config = dataclasses.replace(config, objective=objective, foot=foot,
+                                 search=dataclasses.replace(config.search, **changes))
+    return config.problem("search"), config.problem("verify")
 
 
 def run_dir(out: Path, problem: GaitProblem, variant: Variant, seed: int, budget: int) -> Path:
@@ -225,25 +232,32 @@ def final_design(rows):
     return min(finite, key=lambda r: (not r.feasible, r.objective, r.seq))
 
 
-def verified_rate(row, directory: Path, problem: GaitProblem, samples: int, log=print) -> float:
-    """Feasible rate of the final gait under `samples` perturbed walks (verify_design), cached in verify.json."""
+def verified(row, directory: Path, judged: GaitProblem, samples: int, log=print) -> dict:
+    """The final gait under `samples` perturbed walks at the verify setting (verify_design, seed 12345):
+    its feasible rate and median Z_f (mm), cached in verify.json beside the run."""
+    none = {"verified_rate": math.nan, "verified_forward_mm": math.nan}
     if row is None or samples <= 0:
-        return math.nan
+        return none
     path = Path(directory) / "verify.json"
+    settings = judged.settings.describe()
     if path.exists():
         stored = json.loads(path.read_text())
-        if stored.get("samples") == samples and stored.get("x") == [float(v) for v in row.x]:
-            return float(stored["feasible_rate"])
+        if (stored.get("samples") == samples and stored.get("x") == [float(v) for v in row.x]
+                and stored.get("settings") == settings and "forward_median_mm" in stored):
+            return {"verified_rate": float(stored["feasible_rate"]),
+                    "verified_forward_mm": float(stored["forward_median_mm"])}
     from gaitopt.verify import verify_design
 
     start = time.perf_counter()
-    report = verify_design(problem, row.x, draws=samples, factor_draws=0,
-                           max_slip_mm=problem.max_slip_mm)
-    path.write_text(json.dumps({"x": [float(v) for v in row.x], "samples": samples,
-                                "feasible_rate": report["feasible_rate"], "verdict": report["verdict"],
+    report = verify_design(judged, row.x, draws=samples, factor_draws=0)
+    path.write_text(json.dumps({"x": [float(v) for v in row.x], "samples": samples, "settings": settings,
+                                "feasible_rate": report["feasible_rate"],
+                                "forward_median_mm": report["forward_mm"]["median"], "verdict": report["verdict"],
                                 "nominal_feasible": bool(row.feasible)}))
-    log(f"    verified in {time.perf_counter() - start:.0f} s: feasible rate {report['feasible_rate']:.2f}")
-    return float(report["feasible_rate"])
+    log(f"    verified in {time.perf_counter() - start:.0f} s: feasible rate {report['feasible_rate']:.2f}, "
+        f"median Z_f {report['forward_mm']['median']:.1f} mm")
+    return {"verified_rate": float(report["feasible_rate"]),
+            "verified_forward_mm": float(report["forward_mm"]["median"])}
 
 
 def row_walks(row, walks_per_evaluation: int = 1) -> int:
@@ -285,13 +299,28 @@ def first_reaching(curve: np.ndarray, target_mm: float) -> float:
     return float(hits[0] + 1) if hits.size else math.inf
 
 
+def wall_to(rows, n_walk: float, walks_per_evaluation: int = 1) -> float:
+    """Seconds from the run's first admission until the evaluation that completed walk `n_walk` was
+    stored (inf when never); from the rows' timestamps, so a run resumed after a stop counts its pause."""
+    if not math.isfinite(n_walk) or not rows:
+        return math.inf
+    done, start = 0, min(r.started_at for r in rows)
+    for r in rows:
+        done += row_walks(r, walks_per_evaluation)
+        if done >= n_walk:
+            return float((r.finished_at or r.started_at) - start)
+    return math.inf
+
+
 def run_stats(rows, budget: int, target_mm: float = TARGET_MM, foot: str = "toed", walks_per_evaluation: int = 1) -> dict:
-    """first_feasible, to_target (simulations, 1-based, inf when never), best feasible Z_f (mm), the
-    share of feasible evaluations, the Z_f curve (one entry per simulation)."""
+    """first_feasible, to_target (walks, 1-based, inf when never) and the wall time to each (s), best
+    feasible Z_f (mm), the share of feasible evaluations, the Z_f curve (one entry per walk)."""
     curve = best_forward_curve(rows, walks_per_evaluation)
     feasible = sum(1 for r in rows if r.status == "ok" and r.feasible)
-    return {"simulations": len(curve), "evaluations": len(rows), "first_feasible": first_reaching(curve, -math.inf),
-            "to_target": first_reaching(curve, target_mm),
+    first, to_target = first_reaching(curve, -math.inf), first_reaching(curve, target_mm)
+    return {"simulations": len(curve), "evaluations": len(rows), "first_feasible": first, "to_target": to_target,
+            "wall_to_first_feasible_s": wall_to(rows, first, walks_per_evaluation),
+            "wall_to_target_s": wall_to(rows, to_target, walks_per_evaluation),
             "best_forward_mm": float(curve[-1]) if len(curve) else math.nan,
             "feasible_fraction": feasible / max(len(rows), 1), "curve": curve, "budget": budget, "foot": foot}
 
@@ -401,9 +430,10 @@ def plot_ecdf(curves: dict, out: Path, budget: int, title: str, n_seeds: int, na
     return path
 
 
-def run_objective(problem: GaitProblem, methods: list[str], priors: list[bool], ablation: bool, seeds: list[int],
-                  budget: int, executor, out: Path, args, log=print) -> dict:
-    """Every variant and seed on one problem: per-variant summaries, the sao ratios and the ECDF plot."""
+def run_objective(problem: GaitProblem, judged: GaitProblem, methods: list[str], priors: list[bool], ablation: bool,
+                  seeds: list[int], budget: int, executor, out: Path, args, log=print) -> dict:
+    """Every variant and seed on one problem (searched as `problem`, final gaits verified as `judged`):
+    per-variant summaries, the sao ratios and the ECDF plot."""
     k = int(getattr(problem, "walks_per_evaluation", 1))
     table: dict = {}
     curves: dict = {}
@@ -414,8 +444,7 @@ def run_objective(problem: GaitProblem, methods: list[str], priors: list[bool], 
                 table.setdefault(variant, {"skipped": run["skipped"]})
                 continue
             stats = run_stats(run["rows"], budget, args.target_mm, problem.foot, k)
-            stats["verified_rate"] = verified_rate(final_design(run["rows"]), run["directory"], problem,
-                                                   args.verify_samples, log)
+            stats.update(verified(final_design(run["rows"]), run["directory"], judged, args.verify_samples, log))
             t = run["timing"]
             stats["own_ms_per_simulation"] = (1000 * (t["wall_s"] - t["waited_s"]) / t["simulations"]
                                               if t["simulations"] else math.nan)
@@ -434,8 +463,9 @@ def run_objective(problem: GaitProblem, methods: list[str], priors: list[bool], 
         summary[variant.label] = {
             "method": variant.method, "prior": variant.prior,
             **{what: summarise([r[what] for r in per_seed])
-               for what in ("first_feasible", "to_target", "best_forward_mm", "feasible_fraction", "verified_rate",
-                            "own_ms_per_simulation", "simulation_ms")},
+               for what in ("first_feasible", "to_target", "wall_to_first_feasible_s", "wall_to_target_s",
+                         "best_forward_mm", "feasible_fraction", "verified_rate", "verified_forward_mm",
+                         "own_ms_per_simulation", "simulation_ms")},
             "per_seed": {s: {key: v for key, v in runs[s].items() if key != "curve"} for s in seeds},
         }
     ratios = {}
@@ -447,26 +477,30 @@ def run_objective(problem: GaitProblem, methods: list[str], priors: list[bool], 
                 best_name = min(others, key=lambda n: others[n][what]["median"])
                 r = ratio(others[best_name][what]["median"], ran["sao"][what]["median"], budget)
                 ratios[f"{'prior' if prior else 'no-prior'}:{what}"] = {**r, "against": best_name}
-    return {"objective": objective, "settings": problem.settings.describe(), "variants": summary, "ratios": ratios,
-            "plot": png}
+    return {"objective": objective, "settings": problem.settings.describe(), "verify_settings": judged.settings.describe(),
+            "variants": summary, "ratios": ratios, "plot": png}
 
 
 def print_table(result: dict, budget: int, seeds: list[int], foot: str, target_mm: float) -> None:
     """One objective's table (markdown), the sao ratios and the simulation time."""
     count = lambda v: _count(v, budget)  # noqa: E731
-    print(f"\n{foot} foot, {result['objective']} objective, {result['settings']}, budget {budget} simulations, "
-          f"seeds {seeds}: median [min - max] over seeds")
+    print(f"\n{foot} foot, {result['objective']} objective, searched at {result['settings']}, final gaits verified "
+          f"at {result['verify_settings']}, budget {budget} walks, seeds {seeds}: median [min - max] over seeds")
     head = f"to Z_f >= {target_mm:.0f} mm"
-    print(f"| variant | first feasible | {head} | best feasible Z_f, mm | feasible evaluations | verified rate | "
-          "own ms/sim |")
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    seconds = lambda v: "never" if math.isinf(v) else ("-" if math.isnan(v) else f"{v:.0f}")  # noqa: E731
+    print(f"| variant | walks to first feasible | walks {head} | wall s to first feasible | wall s {head} | "
+          "best feasible Z_f, mm | feasible evaluations | verified feasible rate | verified median Z_f, mm | "
+          "own ms/walk |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for label, s in result["variants"].items():
         if "skipped" in s:
-            print(f"| {label} | not run: {s['skipped']} | | | | | |")
+            print(f"| {label} | not run: {s['skipped']} | | | | | | | | |")
             continue
         print(f"| {label} | {_spread(s['first_feasible'], count)} | {_spread(s['to_target'], count)} | "
+              f"{_spread(s['wall_to_first_feasible_s'], seconds)} | {_spread(s['wall_to_target_s'], seconds)} | "
               f"{_spread(s['best_forward_mm'], _mm)} | {100 * s['feasible_fraction']['median']:.1f} % | "
-              f"{_spread(s['verified_rate'], _rate)} | {s['own_ms_per_simulation']['median']:.1f} |")
+              f"{_spread(s['verified_rate'], _rate)} | {_spread(s['verified_forward_mm'], _mm)} | "
+              f"{s['own_ms_per_simulation']['median']:.1f} |")
     for name, r in result["ratios"].items():
         prior, what = name.split(":")
         if r["value"] is None:
@@ -497,8 +531,9 @@ def main() -> None:
     parser.add_argument("--no-ablation", action="store_true", help="skip the sao ablation")
     parser.add_argument("--foot", choices=("toed", "flat"), default="toed")
     parser.add_argument("--integrator", default=None, choices=("rk4", "implicitfast", "euler", "implicit"),
-                        help="simulation integrator (default: the project's default setting)")
-    parser.add_argument("--timestep", type=float, default=None, metavar="S", help="integrator time step, s")
+                        help="integrator of the search (default: the search setting's)")
+    parser.add_argument("--timestep", type=float, default=None, metavar="S",
+                        help="time step of the search, s (default: the search setting's)")
     parser.add_argument("--verify-samples", type=int, default=20, metavar="N",
                         help="perturbed walks verifying each run's final gait (0: skip)")
     parser.add_argument("--workers", default=None, help="N processes, 'serial' or 'threads:N' (default: the cores)")
@@ -524,10 +559,10 @@ def main() -> None:
     results = []
     try:
         for k, objective in enumerate(objectives):
-            problem = make_problem(objective, args.foot, args.integrator, args.timestep)
+            problem, judged = make_problems(objective, args.foot, args.integrator, args.timestep)
             log(f"{objective} objective:")
-            results.append(run_objective(problem, methods, priors, not args.no_ablation and k == 0, seeds, budget,
-                                         executor, out, args, log))
+            results.append(run_objective(problem, judged, methods, priors, not args.no_ablation and k == 0, seeds,
+                                         budget, executor, out, args, log))
     finally:
         executor.shutdown(wait=True)
     result = {"budget": budget, "seeds": seeds, "foot": args.foot, "target_mm": args.target_mm,

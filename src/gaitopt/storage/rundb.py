@@ -95,6 +95,9 @@ class Row:
     error: str
     #: The batch it was admitted in (its perturbation draws); its seq for databases of older versions.
     batch: int = 0
+    #: When it was admitted and when its outcome was stored, s since the epoch (None while running).
+    started_at: float = 0.0
+    finished_at: float | None = None
 
 
 class RunDatabase:
@@ -222,4 +225,6 @@ class RunDatabase:
         return Row(seq=d["seq"], x=np.array(json.loads(d["x"])), status=d["status"], tag=d["tag"],
                    objective=float(objective), feasible=bool(d["feasible"]), metrics=metrics,
                    wall_s=float(d["wall_s"] or 0.0), error=d["error"] or "",
-                   batch=int(d["batch"]) if d.get("batch") is not None else int(d["seq"]))
+                   batch=int(d["batch"]) if d.get("batch") is not None else int(d["seq"]),
+                   started_at=float(d["started_at"]),
+                   finished_at=float(d["finished_at"]) if d["finished_at"] is not None else None)
