@@ -66,6 +66,16 @@ def test_spread_is_larger_away_from_the_data_and_shrinks_where_data_is_added(hal
     assert refitted.predict(corner).std(axis=0).mean() < far / 1.5
 
 
+def test_predict_is_each_members_own_prediction_to_the_last_bit(data, fitted):
+    """The ensemble's forward pass from the weights equals scikit-learn's predict exactly."""
+    X = np.random.default_rng(3).random((40, data[0].shape[1]))
+    ours = fitted.predict(X)
+    for k, member in enumerate(fitted._members):
+        theirs = member.predict(X)
+        theirs = theirs[:, None] if theirs.ndim == 1 else theirs
+        assert np.array_equal(ours[k], theirs * fitted._scale + fitted._mean)
+
+
 def test_same_seed_same_prediction_other_seed_differs(data, fitted):
     X = np.random.default_rng(3).uniform(0.0, 1.0, (50, 2))
     again = MLPEnsemble(OPTIONS, seed=0).fit(*data)

@@ -14,7 +14,21 @@ from dataclasses import dataclass
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.neural_network import MLPRegressor
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
+
+#: The BLAS libraries loaded with numpy, scipy and scikit-learn, found once: `threadpool_limits(1)`
+#: scans the process's libraries on every call (3-14 ms here), which cost sao more than its predictions.
+_THREADPOOLS = ThreadpoolController()
+
+
+def one_blas_thread():
+    """Context: one BLAS thread. The layers are tiny (threads only add overhead) and the fit and the
+    predictions are then bit-reproducible whatever else the machine is doing."""
+    return _THREADPOOLS.limit(limits=1)
+
+
+#: The hidden layers' activation of every member (scikit-learn's default) and what it computes.
+_HIDDEN_ACTIVATION = "relu"
 
 
 @dataclass(frozen=True)
@@ -57,15 +71,14 @@ class MLPEnsemble:
         first = not self._members
         for k in range(o.n_models):
             if first:
-                self._members.append(MLPRegressor(hidden_layer_sizes=o.hidden, alpha=o.alpha, learning_rate_init=o.learning_rate,
+                self._members.append(MLPRegressor(hidden_layer_sizes=o.hidden, activation=_HIDDEN_ACTIVATION,
+                                                  alpha=o.alpha, learning_rate_init=o.learning_rate,
                                                   max_iter=o.first_epochs, random_state=self.seed * 1000 + k,
                                                   warm_start=True, batch_size=min(64, len(X)), tol=0.0, n_iter_no_change=10**6))
             else:
                 self._members[k].max_iter = o.refit_epochs
             rows = rng.integers(0, len(X), len(X)) if o.n_models > 1 else np.arange(len(X))
-            # One BLAS thread: the layers are tiny (threads only add overhead) and the fit is then
-            # bit-reproducible whatever else the machine is doing.
-            with warnings.catch_warnings(), threadpool_limits(1):
+            with warnings.catch_warnings(), one_blas_thread():
                 warnings.simplefilter("ignore", ConvergenceWarning)
                 # scikit-learn catches Ctrl-C inside training, warns and returns as if done: the
                 # interrupt would be lost and the run would go on. Make it an error, pass it on.
@@ -78,12 +91,21 @@ class MLPEnsemble:
         return self
 
     def predict(self, X: np.ndarray) -> np.ndarray:
-        """Every member's prediction, (n_models, n, k), in response units."""
+        """Every member's prediction, (n_models, n, k), in response units.
+
+        The forward pass of each fitted member from its weights (`coefs_`, `intercepts_`): relu
+        hidden layers, identity output, as `MLPRegressor.predict` computes it, and equal to it to
+        the last bit, without its per-call input checks (sao asks for about 130 small batches a round).
+        """
         X = np.atleast_2d(np.asarray(X, dtype=float))
         preds = []
-        for member in self._members:
-            with threadpool_limits(1):
-                z = member.predict(X)
-            z = z[:, None] if z.ndim == 1 else z
-            preds.append(z * self._scale + self._mean)
+        with one_blas_thread():
+            for member in self._members:
+                z = X
+                for i, (weights, bias) in enumerate(zip(member.coefs_, member.intercepts_)):
+                    z = z @ weights
+                    z += bias
+                    if i < len(member.coefs_) - 1:
+                        np.maximum(z, 0.0, out=z)
+                preds.append(z * self._scale + self._mean)
         return np.stack(preds)
