@@ -16,7 +16,8 @@ import numpy as np
 
 from .errors import InputError, read_user_toml
 from .gait.functions import PARAMETER_NAMES
-from .gait.space import CLEARANCE_VARIABLES, CYCLE_VARIABLES, GYRO_VARIABLES, PAPER_SPACE, STABILIZERS, GaitSpace
+from .gait.space import (CLEARANCE_VARIABLES, CODESIGNS, CYCLE_VARIABLES, GYRO_VARIABLES, PAPER_SPACE, STABILIZERS,
+                         GaitSpace)
 from .optimizers.baselines import CmaesOptions, DeOptions, RandomOptions
 from .optimizers.minimize import METHODS
 from .optimizers.peers import NevergradOptions, OptunaGpOptions, OptunaTpeOptions
@@ -25,6 +26,7 @@ from .optimizers.surrogate import SurrogateOptions
 from .problem.defaults import DEFAULT_BOUNDS
 from .problem.problem import WalkingConstraints
 from .robot.model import FOOT_NAMES
+from .robot.foot_design import FOOT_RANGES, FOOT_VARIABLES
 from .robot.parameters import SERVO_RANGES, ServoParams
 from .simulation.settings import CONES, INTEGRATORS, JACOBIANS, SOLVERS, SimSettings
 from .simulation.settings import RANGES as SIM_RANGES
@@ -83,6 +85,39 @@ class WalkingOptions(WalkingConstraints):
 
 
 @dataclass(frozen=True)
+class FootBounds:
+    """Bounds of the foot's design variables (table `[robot.foot]`, each [low, high] in its unit), used
+    when the foot is co-designed (`[gait] codesign = "foot"`, `--codesign foot`); robot.foot_design
+    gives each default and why it is there, FOOT_RANGES what a bound may be."""
+
+    big_toe_width_ratio: tuple = FOOT_VARIABLES[0][2]
+    toe_length_m: tuple = FOOT_VARIABLES[1][2]
+    heel_ratio: tuple = FOOT_VARIABLES[2][2]
+    ankle_position_ratio: tuple = FOOT_VARIABLES[3][2]
+    toe_stiffness_scale: tuple = FOOT_VARIABLES[4][2]
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            lo, hi = getattr(self, f.name)
+            if not lo < hi:
+                raise ValueError(f"{f.name} = [{lo}, {hi}] must have low < high")
+        if self.ankle_position_ratio[1] >= self.heel_ratio[0]:
+            raise ValueError(f"ankle_position_ratio's high {self.ankle_position_ratio[1]} must be below heel_ratio's "
+                             f"low {self.heel_ratio[0]} (the ankle sits on the heel plate)")
+
+    def overrides(self) -> dict:
+        """name -> (low, high) of every foot variable, for `design_bounds`."""
+        return {f.name: tuple(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+
+@dataclass(frozen=True)
+class RobotOptions:
+    """The robot beyond the named foot (table `[robot]`): the co-designed foot's bounds (`[robot.foot]`)."""
+
+    foot: FootBounds = field(default_factory=FootBounds)
+
+
+@dataclass(frozen=True)
 class RunConfig:
     """Everything that defines an optimization run."""
 
@@ -123,10 +158,19 @@ class RunConfig:
     #: The servo model; `--servo servo.toml` (from `gaitopt sysid`) sets it.
     servo: ServoParams = field(default_factory=ServoParams)
     verify: VerifyOptions = field(default_factory=VerifyOptions)
+    #: The co-designed foot's bounds (`[robot.foot]`); read only when `gait.codesign` is "foot".
+    robot: RobotOptions = field(default_factory=RobotOptions)
+
+    def __post_init__(self):
+        if self.gait.codesign == "foot" and self.foot != "toed":
+            raise ValueError(f"gait.codesign = 'foot' designs the toed foot; foot = '{self.foot}' has no toes")
 
     def bounds_array(self) -> np.ndarray:
-        """(dim, 2) bounds of the run's gait space (`gait`) with the overrides applied."""
-        return design_bounds(self.gait, self.bounds)
+        """(dim, 2) bounds of the run's gait space (`gait`) with the overrides (and a co-designed foot's) applied."""
+        overrides = dict(self.bounds)
+        if self.gait.codesign == "foot":
+            overrides.update(self.robot.foot.overrides())
+        return design_bounds(self.gait, overrides)
 
     def problem(self, setting: str = "verify"):
         """The run's problem, built here and nowhere else: a RobustGaitProblem for the robust
@@ -158,6 +202,9 @@ class RunConfig:
         d = to_dict(self)
         for key in ("workers", "scheduler", "budget", "verify"):
             d.pop(key, None)
+        if self.gait.codesign == "none":  # without co-design a run is what it was before co-design existed
+            d.pop("robot", None)
+            d["gait"].pop("codesign", None)
         return d
 
 
@@ -228,6 +275,7 @@ RANGES = {
     "optuna_gp.n_startup_trials": (0, MAX_BUDGET),
     "nevergrad.batch_size": (1, 4096),
     **{f"servo.{name}": allowed for name, allowed in SERVO_RANGES.items()},
+    **{f"robot.foot.{name}[{i}]": allowed for name, allowed in FOOT_RANGES.items() for i in (0, 1)},
     "verify.draws": (0, 100000),
     "verify.seed": (0, 2**32 - 1),
 }
@@ -240,6 +288,7 @@ CHOICES = {
     "simulation.solver": tuple(SOLVERS),
     "simulation.jacobian": tuple(JACOBIANS),
     "gait.stabilizer": STABILIZERS,
+    "gait.codesign": CODESIGNS,
     "de.strategy": ("best1bin", "rand1bin", "currenttobest1bin", "best2bin", "rand2bin"),
 }
 # The search setting is physics like the verify setting: the same ranges and choices.

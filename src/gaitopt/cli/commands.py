@@ -10,8 +10,8 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
-from .common import (FEET, add_gait_arguments, check_out_dir, load_gait, parse_number, print_json, servo_overrides,
-                     write_json)
+from .common import (FEET, add_gait_arguments, check_out_dir, foot_line, foot_summary, load_gait, parse_number,
+                     print_json, servo_overrides, write_json)
 from ..optimizers.minimize import METHODS
 from ..problem.ranking import total_walks
 
@@ -42,6 +42,9 @@ def register(sub) -> None:
                    help="widen the design: the gait cycle cycle_s as a design variable (s)")
     p.add_argument("--stabilizer", choices=("none", "gyro"), default=None,
                    help="gyro: torso pitch/roll rate fed back to hips and ankles, four gains as design variables")
+    p.add_argument("--codesign", choices=("none", "foot"), default=None,
+                   help="foot: the toed foot's big-toe width ratio, toe length, heel ratio, ankle position and "
+                        "toe-spring scale as design variables beside the gait (bounds: [robot.foot])")
     p.add_argument("--servo", metavar="SERVO.toml", default=None, help="servo model from `gaitopt sysid`")
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--force", action="store_true", help="resume DIR even if its config differs")
@@ -140,6 +143,7 @@ def cmd_optimize(args) -> int:
         "gait.clearance": args.clearance,
         "gait.free_cycle": args.free_cycle,
         "gait.stabilizer": args.stabilizer,
+        "gait.codesign": args.codesign,
     }
     overrides.update(servo_overrides(args.servo))
     config = load_config(args.config, overrides)
@@ -311,6 +315,9 @@ def cmd_verify(args) -> int:
     seed = parse_number("seed", args.seed, int, 0, 2**32 - 1)
     x, problem, source = load_gait(args, allow_default=False)
     report = verify_design(problem, x, draws=draws, seed=seed, progress=None if args.json else _walks_bar("verify"))
+    foot = foot_summary(problem, x)
+    if foot:
+        report["foot_params"] = foot
     if args.run_dir:
         write_json(Path(args.run_dir) / "verify.json", report)
     if args.json:
@@ -318,6 +325,8 @@ def cmd_verify(args) -> int:
         return 0
     print(f"verification of the {source}: {draws} perturbations (seed {seed})")
     print(f"  physics: {report['settings']}")
+    if foot:
+        print(f"  {foot_line(foot)}")
     rows = (("nominal", report["nominal"], ""), ("dt/2", report["dt_half"], report["dt_half_within_tolerance"]),
             ("contact", report["contact_model"], report["contact_model_within_tolerance"]))
     for label, m, ok in rows:

@@ -105,7 +105,28 @@ def load_gait(args, allow_default: bool = True):
     space = gait_space_of(data)
     if space != problem.space:
         changes.update(space=space, lower=tuple(DEFAULT_BOUNDS[:, 0]), upper=tuple(DEFAULT_BOUNDS[:, 1]))
+    if space.codesign == "foot":
+        if foot != "toed":
+            raise InputError(f"foot: the design co-designs the toed foot (space.codesign = foot); '{foot}' does not apply")
+        return x, replace(problem, **changes), f"{source}, its co-designed toed foot"
     return x, replace(problem, **changes), f"{source}, {foot} foot"
+
+
+def foot_summary(problem, x) -> dict | None:
+    """A co-designed gait's foot in mm, N*mm/deg and g (robot.foot_design.describe_foot); None otherwise."""
+    from ..robot.foot_design import describe_foot
+
+    foot = problem.space.foot_params(x)
+    return None if foot is None else describe_foot(foot)
+
+
+def foot_line(summary: dict) -> str:
+    """One line naming a co-designed foot's numbers."""
+    widths = "/".join(f"{w:.1f}" for w in summary["toe_widths_mm"])
+    return (f"co-designed foot: {summary['length_mm']:.1f} x {summary['width_mm']:.0f} mm, heel "
+            f"{summary['heel_length_mm']:.1f} mm, toes {summary['toe_length_mm']:.1f} mm long ({widths} mm wide), "
+            f"ankle {summary['ankle_from_heel_back_mm']:.1f} mm from the heel's back, springs "
+            f"{summary['big_toe_stiffness_nmm_per_deg']:.3g}/{summary['lesser_toe_stiffness_nmm_per_deg']:.3g} N*mm/deg")
 
 
 def servo_from_file(path):

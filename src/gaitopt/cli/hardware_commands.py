@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .common import FEET, parse_number
+from .common import FEET, foot_line, parse_number
 
 
 def register(sub) -> None:
@@ -101,27 +101,37 @@ def _design(args):
 
 def cmd_export(args) -> int:
     from ..gait.params_io import gait_space_of
+    from ..gait.space import GYRO_VARIABLES
     from ..hardware import krs
+    from ..robot.foot_design import describe_foot
 
     x, data = _design(args)
     foot = args.foot or data.get("foot", "toed")
     if foot not in FEET:
         raise InputError(f"foot: '{foot}' is not one of {', '.join(FEET)}")
+    space = gait_space_of(data)
+    if space.codesign == "foot" and foot != "toed":
+        raise InputError(f"foot: the design co-designs the toed foot (space.codesign = foot); '{foot}' does not apply")
     period_s = parse_number("period-ms", args.period_ms, float, 2, 100, " ms") / 1e3
     robot = krs.load_robot(args.robot)
-    space = gait_space_of(data)
     frames = krs.walk_frames(x, robot, period_s=period_s, foot=foot, sample=args.sample, space=space)
+    designed = space.foot_params(x)
+    if designed is not None:  # the servos take the gait's joints only: say which foot they were designed for
+        frames.extra["foot_params"] = describe_foot(designed)
     limits = krs.limit_table(robot)
     limits.check(frames)  # what `gaitopt play` will check: refuse here rather than write it
     out = krs.write_frames(args.output, frames, args.format)
     gains = space.gyro_gains_s(x)
     if gains is not None:
-        names = space.names[-len(gains):]
+        names = [v[0] for v in GYRO_VARIABLES]
         print("gaitopt: warning: the frames are the gait's feed-forward commands; its gyro feedback ("
               + ", ".join(f"{n} = {g:.4f}" for n, g in zip(names, gains))
               + ") must be set in the robot's own gyro mixing", file=sys.stderr)
     for line in krs.speed_warnings(frames, limits):
         print(f"gaitopt: warning: {line}", file=sys.stderr)
+    if designed is not None:
+        print(f"gaitopt: note: the frames were designed for a {foot_line(describe_foot(designed))}; "
+              "build the robot's feet to it", file=sys.stderr)
     print(f"wrote {out}: {frames.n_frames} frames every {period_s * 1e3:g} ms (0..{frames.time_s[-1]:.2f} s), "
           f"{len(frames.servos)} servos of {robot.name} on bus {', '.join(robot.buses)}, "
           f"KRS units {frames.units.min()}..{frames.units.max()}; robot file {robot.source}")

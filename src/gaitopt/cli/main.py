@@ -10,7 +10,7 @@ import argparse
 import sys
 
 from ..errors import InputError
-from .common import FEET, add_gait_arguments, load_gait, print_json
+from .common import FEET, add_gait_arguments, foot_line, foot_summary, load_gait, print_json
 
 
 class _Parser(argparse.ArgumentParser):
@@ -54,13 +54,16 @@ def _cmd_walk(args) -> int:
 
     x, problem, source = load_gait(args)
     metrics = walk_metrics(problem.simulator().walk(x))
+    foot = foot_summary(problem, x)
     if args.json:
-        print_json({**metrics, "settings": problem.describe()})
+        print_json({**metrics, "settings": problem.describe(), **({"foot_params": foot} if foot else {})})
         return 0
     m = metrics
     print(f"walk of {m['samples'] * problem.settings.sample_s:.2f} s: {source} "
           f"({'completed' if m['completed'] else m['failure']})")
     print(f"  physics: {problem.describe()}")
+    if foot:
+        print(f"  {foot_line(foot)}")
     print(f"  forward   Z_f {m['forward_mm']:8.1f} mm")
     print(f"  lateral   X_f {m['lateral_mm']:8.1f} mm")
     print(f"  yaw       R_f {m['yaw_deg']:8.2f} deg")

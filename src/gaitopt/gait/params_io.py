@@ -3,23 +3,26 @@
 Format: an object with key `x` holding the 16 numbers a1 b1 c1 d1 ... a4 b4 c4 d4 in degrees;
 optional keys `foot` ('toed' or 'flat') and `metrics` (ignored on reading), as written by
 `gaitopt optimize` into DIR/best.json. A gait of a widened space (gait.space) also has key
-`space` (clearance, free_cycle, stabilizer) and its extra numbers after the 16, in `names` order.
+`space` (clearance, free_cycle, stabilizer, codesign) and its extra numbers after the 16, in `names`
+order. A co-designed gait (codesign = "foot") carries its foot in those numbers; `foot_params` repeats
+that foot in mm, N*mm/deg and g for a reader (written, not read: the numbers of `x` are the foot).
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, fields
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError, check_number, parse_user_toml, read_user_file
+from ..robot.foot_design import describe_foot
 from .functions import PARAMETER_NAMES
 from .space import PAPER_SPACE, GaitSpace
 
 ALLOWED_KEYS = {"x", "foot", "metrics", "objective", "method", "seed", "verify", "names", "feasible", "space",
-                "settings"}
+                "settings", "foot_params"}
 
 
 def _read_mapping(path: Path) -> dict:
@@ -56,7 +59,13 @@ def design_from_mapping(data: dict, source: str = "params") -> np.ndarray:
         raise InputError(f"{source}: unknown key '{sorted(unknown)[0]}' (allowed: x, foot, space, metrics)")
     if "x" not in data:
         raise InputError(f"{source}: missing key 'x' (the 16 numbers a1 b1 c1 d1 ... a4 b4 c4 d4, deg)")
-    return design_vector(data["x"], f"{source}.x", gait_space_of(data, source).names)
+    space = gait_space_of(data, source)
+    x = design_vector(data["x"], f"{source}.x", space.names)
+    try:
+        space.foot_params(x)
+    except ValueError as exc:  # a co-designed foot outside what the foot can be
+        raise InputError(f"{source}.x: {exc}") from None
+    return x
 
 
 def design_vector(values, field: str = "x", names: tuple = PARAMETER_NAMES) -> np.ndarray:
@@ -80,7 +89,10 @@ def save_params(path: str | Path, x: np.ndarray, space: GaitSpace = PAPER_SPACE,
     path = Path(path)
     payload = {"x": [float(v) for v in x], "names": list(space.names), **extra}
     if not space.is_paper:
-        payload["space"] = asdict(space)
+        payload["space"] = space.as_dict()
+    foot = space.foot_params(x)
+    if foot is not None:
+        payload["foot_params"] = describe_foot(foot)
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(json.dumps(payload, indent=2, default=float) + "\n")
     tmp.replace(path)

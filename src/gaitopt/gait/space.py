@@ -14,6 +14,10 @@ optional extensions add variables after the 16, in this order:
   and both ankle pitches, its roll rate to both hip rolls and both ankle rolls. The walk's
   controller applies them (simulation.rollout) every `STABILIZER_PERIOD_S` from the gyro reading
   of the period before, and the correction reaches the servos one servo delay later.
+- foot co-design (`codesign="foot"`): the toed foot's five design variables (robot.foot_design:
+  big-toe width ratio, toe length m, heel ratio, ankle position ratio, toe-spring scale), after the
+  gait's. `foot_params(x)` is the walk's foot; the simulator sets it through per-walk model fields
+  (robot.foot_fields) on its one compiled model. Their neutral values are the paper's foot.
 
 With every extension off and the extras at their neutral values (e = 0, cycle 1.2 s, gains 0) a
 widened design walks exactly as its first 16 numbers do in the paper's space.
@@ -21,13 +25,17 @@ widened design walks exactly as its first 16 numbers do in the paper's space.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..robot.foot_design import FOOT_VARIABLES, foot_params
+from ..robot.parameters import FootParams
 from .functions import CYCLE_S, LEG_COMMAND_NAMES, PARAMETER_NAMES, leg_commands
 
 STABILIZERS = ("none", "gyro")
+#: What besides the gait a design vector may design: nothing (the paper) or the toed foot.
+CODESIGNS = ("none", "foot")
 #: Controller period of the gyro stabilizer, s (the rate at which a servo controller mixes the gyro in).
 STABILIZER_PERIOD_S = 0.01
 
@@ -53,14 +61,27 @@ class GaitSpace:
     free_cycle: bool = False
     #: "none" (open loop, the paper) or "gyro" (torso-rate feedback with four gains as design variables).
     stabilizer: str = "none"
+    #: "none" (the gait alone) or "foot" (the toed foot's five variables after the gait's, robot.foot_design).
+    codesign: str = "none"
 
     def __post_init__(self):
         if self.stabilizer not in STABILIZERS:
             raise ValueError(f"stabilizer: '{self.stabilizer}' is not one of {', '.join(STABILIZERS)}")
+        if self.codesign not in CODESIGNS:
+            raise ValueError(f"codesign: '{self.codesign}' is not one of {', '.join(CODESIGNS)}")
 
     def _extras(self) -> tuple:
         return ((CLEARANCE_VARIABLES if self.clearance else ()) + (CYCLE_VARIABLES if self.free_cycle else ())
-                + (GYRO_VARIABLES if self.stabilizer == "gyro" else ()))
+                + (GYRO_VARIABLES if self.stabilizer == "gyro" else ())
+                + (FOOT_VARIABLES if self.codesign == "foot" else ()))
+
+    def as_dict(self) -> dict:
+        """The space as stored (run identity, problem key, params files): `codesign` only when on, so a
+        space without co-design is stored exactly as before it existed."""
+        out = asdict(self)
+        if self.codesign == "none":
+            del out["codesign"]
+        return out
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -94,6 +115,14 @@ class GaitSpace:
     def value(self, x: np.ndarray, name: str, default: float) -> float:
         """The design variable `name` of x, or `default` when this space has none."""
         return float(x[self.names.index(name)]) if name in self.names else default
+
+    def foot_params(self, x: np.ndarray) -> FootParams | None:
+        """The foot x designs (robot.foot_design), or None when the space does not design it (the
+        problem's own foot). ValueError naming the variable when a foot value is outside its range."""
+        if self.codesign != "foot":
+            return None
+        x = np.asarray(x, dtype=float)
+        return foot_params([x[self.names.index(v[0])] for v in FOOT_VARIABLES])
 
     def coefficients(self, x: np.ndarray) -> np.ndarray:
         """The gait functions' coefficient matrix (4, 5): a b c d e of roll, hip, knee, ankle, deg."""
@@ -153,7 +182,8 @@ class GaitSpace:
     def describe(self) -> str:
         """One line naming the space, e.g. 'paper (16)' or 'paper + clearance + gyro (22)'."""
         parts = ["paper"] + [name for name, on in (("clearance", self.clearance), ("cycle", self.free_cycle),
-                                                   ("gyro", self.stabilizer == "gyro")) if on]
+                                                   ("gyro", self.stabilizer == "gyro"),
+                                                   ("foot", self.codesign == "foot")) if on]
         return f"{' + '.join(parts)} ({self.dim})"
 
 

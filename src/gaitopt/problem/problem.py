@@ -231,6 +231,8 @@ class GaitProblem(Problem):
             object.__setattr__(self, "upper", tuple(self.upper) + tuple(float(v) for v in extra[:, 1]))
         if len(self.lower) != space.dim or len(self.upper) != space.dim:
             raise ValueError(f"bounds: {len(self.lower)} pairs for the {space.dim} variables of {space.describe()}")
+        if space.codesign == "foot" and self.foot != "toed":
+            raise ValueError(f"codesign: the foot design is of the toed foot, not the {self.foot} one")
 
     @property
     def bounds(self) -> np.ndarray:
@@ -329,7 +331,7 @@ class GaitProblem(Problem):
 
     def key(self) -> dict:
         return {"kind": "gait", "foot": self.foot, "settings": dataclasses.asdict(self.settings),
-                "space": dataclasses.asdict(self.space),
+                "space": self.space.as_dict(),
                 "lower": list(self.lower), "upper": list(self.upper), "gamma": self.gamma,
                 "max_slip_mm": self.max_slip_mm, "servo": dataclasses.asdict(self.servo),
                 "walking": dataclasses.asdict(self.walking) if self.walking else None}

@@ -25,6 +25,7 @@ from ..errors import InputError
 from ..jsonable import dumps
 from ..config import design_bounds, stored_config
 from ..problem.problem import COM_DROP_LIMIT_MM
+from ..robot.foot_design import describe_foot
 from ..simulation import walk_metrics
 from . import figures as figs
 from .replay import REPLAY_HTML, REPLAY_JS, replay_data, replay_json
@@ -80,7 +81,23 @@ def _data_uri(path: Path, mime: str) -> str:
 
 def _bounds(config: dict, space) -> np.ndarray:
     overrides = {k: v for k, v in (config.get("bounds") or {}).items() if k in space.names}
+    if space.codesign == "foot":  # the co-designed foot's bounds: table [robot.foot]
+        overrides.update(stored_config(config).robot.foot.overrides())
     return design_bounds(space, overrides)
+
+
+def _foot_paragraph(space, x: np.ndarray) -> str:
+    """A co-designed foot in mm, N*mm/deg and g (empty without co-design)."""
+    foot = space.foot_params(x)
+    if foot is None:
+        return ""
+    d = describe_foot(foot)
+    return (f"<p class=sub>Co-designed foot (robot.foot_design): {d['length_mm']:.1f} x {d['width_mm']:.0f} mm, "
+            f"heel {d['heel_length_mm']:.1f} mm, toes {d['toe_length_mm']:.1f} mm long and "
+            + _e("/".join(f"{w:.1f}" for w in d["toe_widths_mm"])) + " mm wide, ankle "
+            f"{d['ankle_from_heel_back_mm']:.1f} mm from the heel's back, toe springs "
+            f"{d['big_toe_stiffness_nmm_per_deg']:.3g} / {d['lesser_toe_stiffness_nmm_per_deg']:.3g} N*mm/deg, "
+            f"heel {d['heel_mass_g']:.1f} g, toes {d['toe_mass_g']:.1f} g.</p>")
 
 
 def _utc(timestamp) -> str:
@@ -313,6 +330,7 @@ def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay
     parts.append(f"<p class=sub>Each gait function is a + b cos(wt) + c sin(wt) + d cos(2wt){sine2}, "
                  f"w = 2 pi / {space.cycle_s(x):.3g} s; gait space {_e(space.describe())}; "
                  "bounds of the search in brackets. x = " + _e(" ".join(f"{v:.4f}" for v in row.x)) + "</p>")
+    parts.append(_foot_paragraph(space, x))
 
     parts.append("<h2>Settings</h2><div class=grid>")
     general = [(k, cfg.get(k)) for k in ("method", "budget", "seed", "foot", "workers", "scheduler", "max_slip_mm",

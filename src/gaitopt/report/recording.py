@@ -163,8 +163,8 @@ def write_recording(trajectory, path: str | Path, frame_hz: float = DEFAULT_FRAM
                     model: mujoco.MjModel | None = None) -> RecordingInfo:
     """Write a Trajectory (one walk) as a Rerun .rrd file at `path` (see the module docstring).
 
-    `model`: the compiled model the walk ran on (default: `gaitopt.robot.load_model(trajectory.foot)`,
-    the scene with floor); only its kinematics and geoms are used.
+    `model`: the compiled model the walk ran on (default: the scene of the walk's foot, co-designed
+    or not, `robot.model.load_foot_model`); only its kinematics and geoms are used.
     """
     rr = require_rerun()
     path = Path(path)
@@ -176,9 +176,9 @@ def write_recording(trajectory, path: str | Path, frame_hz: float = DEFAULT_FRAM
     if not path.parent.exists():
         raise InputError(f"output: folder '{path.parent}' does not exist")
     if model is None:
-        from ..robot import load_model
+        from ..robot.model import load_foot_model
 
-        model = load_model(trajectory.foot)
+        model = load_foot_model(trajectory.foot, trajectory.foot_params)
     if model.nq != trajectory.qpos.shape[1]:
         raise InputError(f"model: {model.nq} positions, the walk has {trajectory.qpos.shape[1]}")
 

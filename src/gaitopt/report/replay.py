@@ -16,7 +16,7 @@ from importlib.resources import files
 import mujoco
 import numpy as np
 
-from ..robot import load_model
+from ..robot.model import load_foot_model
 
 #: Period of the replay frames, s (the walk's sampling period).
 FRAME_S = 0.02
@@ -47,7 +47,7 @@ def _colour(model: mujoco.MjModel, g: int) -> list[float]:
 
 def replay_data(rec, frame_s: float = FRAME_S) -> dict:
     """JSON-ready replay of a Trajectory: boxes, per-frame poses, CoM path and CoP, all in mm / 10^4."""
-    model = load_model(rec.foot)
+    model = load_foot_model(rec.foot, rec.foot_params)
     data = mujoco.MjData(model)
     geoms = [g for g in range(model.ngeom) if model.geom_group[g] == VISUAL_GROUP and model.geom_rgba[g, 3] > 0]
     step = max(1, round(frame_s / rec.dt_s))

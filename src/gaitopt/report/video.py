@@ -62,8 +62,7 @@ def write_video(rec, path: str | Path, width: int = DEFAULT_WIDTH, height: int =
                 fps: float = DEFAULT_FPS, duration_s: float | None = None, view: str = DEFAULT_VIEW,
                 show_robot: bool = True, timeout_s: float = 900.0) -> VideoInfo:
     """Render a recorded walk (Trajectory or Motion) into `path` (.mp4 or .gif) in a child process."""
-    from ..robot import robot_params
-    from ..robot.model import scene_xml
+    from ..robot.model import foot_robot_params, scene_xml
 
     check_video_options(width, height, fps, duration_s, view)
     path = Path(path)
@@ -77,7 +76,9 @@ def write_video(rec, path: str | Path, width: int = DEFAULT_WIDTH, height: int =
     with tempfile.TemporaryDirectory(prefix="gaitopt-video-") as tmp:
         motion = Motion.of(rec)
         motion.save(Path(tmp) / "motion.npz")
-        (Path(tmp) / "scene.xml").write_text(scene_xml(robot_params(motion.foot)))
+        # The walk's own foot (a co-designed one); a Motion read from a file has the named foot's.
+        foot_params = getattr(rec, "foot_params", None)
+        (Path(tmp) / "scene.xml").write_text(scene_xml(foot_robot_params(motion.foot, foot_params)))
         job = {"motion": str(Path(tmp) / "motion.npz"), "model": str(Path(tmp) / "scene.xml"), "path": str(path),
                "width": width, "height": height, "fps": fps, "duration_s": duration_s, "view": view,
                "show_robot": show_robot}

@@ -27,9 +27,9 @@ def view_walk(rec, duration_s: float | None = None, speed: float = 1.0, loop: bo
     import mujoco
     import mujoco.viewer
 
-    from ..robot import load_model
+    from ..robot.model import load_foot_model
 
-    model = load_model(rec.foot)
+    model = load_foot_model(rec.foot, rec.foot_params)
     data = mujoco.MjData(model)
     data.qpos[:] = rec.qpos[0]
     track = follow_track(rec.com_m, rec.dt_s)

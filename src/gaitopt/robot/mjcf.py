@@ -15,6 +15,7 @@ Joint sign convention (positive = flexion, as in gait.functions):
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 
 from .parameters import (ARM_JOINTS, FLOOR_FRICTION, LEG_JOINTS, SIDES, TORSIONAL_FRICTION_M, FootParams, RobotParams,
                          ServoParams)
@@ -33,16 +34,13 @@ def _fmt(*values: float) -> str:
     return " ".join(f"{v:.6g}" for v in values)
 
 
-def _box_inertia(mass: float, hx: float, hy: float, hz: float) -> str:
-    """Diagonal inertia of a solid box with half-sizes hx, hy, hz (m), kg*m^2."""
-    ix = mass * ((2 * hy) ** 2 + (2 * hz) ** 2) / 12.0
-    iy = mass * ((2 * hx) ** 2 + (2 * hz) ** 2) / 12.0
-    iz = mass * ((2 * hx) ** 2 + (2 * hy) ** 2) / 12.0
-    return _fmt(ix, iy, iz)
+def quantize(value: float) -> float:
+    """A number as the MJCF holds it (6 significant digits, `_fmt`): what a compiled model reads."""
+    return float(f"{value:.6g}")
 
 
 def _inertial(body: ET.Element, mass: float, pos: tuple[float, float, float], half: tuple[float, float, float]):
-    ET.SubElement(body, "inertial", pos=_fmt(*pos), mass=_fmt(mass), diaginertia=_box_inertia(mass, *half))
+    ET.SubElement(body, "inertial", pos=_fmt(*pos), mass=_fmt(mass), diaginertia=_fmt(*box_inertia(mass, *half)))
 
 
 def _box(body: ET.Element, cls: str, pos, half, name: str | None = None, **extra) -> ET.Element:
@@ -101,26 +99,61 @@ def _joint(body: ET.Element, name: str, axis, p: RobotParams, kind: str) -> None
     ET.SubElement(body, "joint", name=name, axis=_fmt(*axis), range=_fmt(lo, hi))
 
 
-def _foot(parent: ET.Element, side: str, p: RobotParams) -> None:
-    """Foot body with sole at z = -ankle_roll_height, heel plate and, if toed, 2-hinge toes."""
+@dataclass(frozen=True)
+class FootGeom:
+    """One geom of a foot body, unrounded SI: a box (`half`: half-sizes) or a capsule (`fromto`, `radius`)."""
+
+    role: str  # "visual", "heel" (the sole plate's collision box), "servo" (visual, fixed) or "toe" (capsule)
+    pos: tuple = (0.0, 0.0, 0.0)
+    half: tuple = ()
+    fromto: tuple = ()
+    radius: float = 0.0
+    name: str | None = None
+
+
+@dataclass(frozen=True)
+class FootBody:
+    """One body of a foot: its frame in its parent's, its box inertia, its toe hinge (if any) and geoms."""
+
+    name: str
+    #: The parent body's name.
+    parent: str
+    pos: tuple
+    mass_kg: float
+    ipos: tuple
+    #: Half-sizes of the solid box whose inertia the body has, m.
+    inertia_half: tuple
+    geoms: tuple
+    #: (joint name, stiffness N*m/rad) of a toe hinge; None for the foot body (its joint is ankle roll).
+    toe_joint: tuple | None = None
+
+
+def box_inertia(mass: float, hx: float, hy: float, hz: float) -> tuple[float, float, float]:
+    """Diagonal inertia of a solid box with half-sizes hx, hy, hz (m), kg*m^2."""
+    return (mass * ((2 * hy) ** 2 + (2 * hz) ** 2) / 12.0, mass * ((2 * hx) ** 2 + (2 * hz) ** 2) / 12.0,
+            mass * ((2 * hx) ** 2 + (2 * hy) ** 2) / 12.0)
+
+
+def foot_layout(p: RobotParams, side: str) -> tuple[FootBody, ...]:
+    """The bodies of one foot, the foot body first, then each toe's segments in order: every number of
+    the foot that its parameters set. The one source of the foot's geometry: the MJCF writer (`_foot`)
+    and the per-walk model fields of a co-designed foot (robot.foot_fields) both read it."""
     f: FootParams = p.foot
     z_sole = -p.ankle_roll_height_m
     hz = f.sole_thickness_m / 2
     zc = z_sole + hz
     x_back = -f.ankle_from_heel_back_m
-    foot = ET.SubElement(parent, "body", name=f"{side}_foot", pos=_fmt(0, 0, -p.ankle_pitch_to_roll_m))
-    _joint(foot, f"{side}_ankle_roll", (1, 0, 0), p, "ankle_roll")
     plate_len = f.heel_length_m if f.has_toes else f.length_m
     mass = f.heel_mass_kg if f.has_toes else f.heel_mass_kg + f.toe_mass_kg
     half = (plate_len / 2, f.width_m / 2, hz)
     centre = (x_back + plate_len / 2, 0.0, zc)
-    _inertial(foot, mass, centre, half)
-    _visual_and_collision(foot, centre, half, "sole", name=f"{side}_heel", bits=_FOOT_BITS[side], cls="sole")
     # Ankle servo block above the sole, visual only.
-    _box(foot, "visual", (0, 0, z_sole / 2), (0.016, 0.02, abs(z_sole) / 2 - hz), material="servo")
-    ET.SubElement(foot, "site", name=f"{side}_sole", pos=_fmt(0, 0, z_sole), size="0.005", group="4")
+    servo = FootGeom("servo", (0, 0, z_sole / 2), (0.016, 0.02, abs(z_sole) / 2 - hz))
+    bodies = [FootBody(f"{side}_foot", f"{side}_ankle", (0, 0, -p.ankle_pitch_to_roll_m), mass, centre, half,
+                       (FootGeom("visual", centre, half), FootGeom("heel", centre, half, name=f"{side}_heel"),
+                        servo))]
     if not f.has_toes:
-        return
+        return tuple(bodies)
     medial = -_SIDE_SIGN[side]  # medial side of the left foot is -y
     gap = (f.width_m - sum(f.toe_widths_m)) / max(len(f.toe_widths_m) - 1, 1)
     segment = f.toe_length_m / f.joints_per_toe
@@ -130,27 +163,48 @@ def _foot(parent: ET.Element, side: str, p: RobotParams) -> None:
     for i, width in enumerate(f.toe_widths_m):
         y = edge - medial * width / 2
         edge = edge - medial * (width + gap)
-        toe_cls = "toe"
         stiffness = f.toe_stiffness_nm_per_rad(i)
         seg_mass = f.toe_mass_kg * (width / total_width) / f.joints_per_toe
-        parent_body = foot
-        pos = (x_back + f.heel_length_m, y, zc)
+        pos, parent = (x_back + f.heel_length_m, y, zc), f"{side}_foot"
         for k in range(f.joints_per_toe):
-            body = ET.SubElement(parent_body, "body", name=f"{side}_toe{i + 1}_{k + 1}", pos=_fmt(*pos))
-            ET.SubElement(body, "joint", {"name": f"{side}_toe{i + 1}_joint{k + 1}", "class": toe_cls,
-                                          "stiffness": _fmt(stiffness)})
             seg_half = ((segment - clearance) / 2, width / 2, hz)
             seg_centre = (segment / 2, 0.0, 0.0)
-            _inertial(body, seg_mass, seg_centre, seg_half)
-            _box(body, "visual", seg_centre, seg_half, material="toe")
-            contype, conaffinity = _FOOT_BITS[side]
             # A capsule along the segment's underside (a line contact of 2 points, heel end and tip):
             # a toe rolled onto the floor at push-off carries load along its length, not only at its tip.
-            ET.SubElement(body, "geom", {"class": "sole", "name": f"{side}_toe{i + 1}_{k + 1}", "type": "capsule",
-                                         "fromto": _fmt(hz, 0, 0, segment - clearance - hz, 0, 0),
-                                         "size": _fmt(hz), "contype": str(contype), "conaffinity": str(conaffinity)})
-            parent_body = body
-            pos = (segment, 0.0, 0.0)
+            capsule = FootGeom("toe", fromto=(hz, 0, 0, segment - clearance - hz, 0, 0), radius=hz,
+                               name=f"{side}_toe{i + 1}_{k + 1}")
+            bodies.append(FootBody(f"{side}_toe{i + 1}_{k + 1}", parent, pos, seg_mass, seg_centre, seg_half,
+                                   (FootGeom("visual", seg_centre, seg_half), capsule),
+                                   (f"{side}_toe{i + 1}_joint{k + 1}", stiffness)))
+            pos, parent = (segment, 0.0, 0.0), bodies[-1].name
+    return tuple(bodies)
+
+
+def _foot(parent: ET.Element, side: str, p: RobotParams) -> None:
+    """Foot body with sole at z = -ankle_roll_height, heel plate and, if toed, 2-hinge toes (`foot_layout`)."""
+    z_sole = -p.ankle_roll_height_m
+    contype, conaffinity = _FOOT_BITS[side]
+    elements = {f"{side}_ankle": parent}
+    for b in foot_layout(p, side):
+        body = elements[b.name] = ET.SubElement(elements[b.parent], "body", name=b.name, pos=_fmt(*b.pos))
+        if b.toe_joint is None:
+            _joint(body, f"{side}_ankle_roll", (1, 0, 0), p, "ankle_roll")
+        else:
+            ET.SubElement(body, "joint", {"name": b.toe_joint[0], "class": "toe", "stiffness": _fmt(b.toe_joint[1])})
+        _inertial(body, b.mass_kg, b.ipos, b.inertia_half)
+        for g in b.geoms:
+            if g.role == "visual":
+                _box(body, "visual", g.pos, g.half, material="sole" if b.toe_joint is None else "toe")
+            elif g.role == "heel":
+                _box(body, "sole", g.pos, g.half, name=g.name, contype=str(contype), conaffinity=str(conaffinity))
+            elif g.role == "servo":
+                _box(body, "visual", g.pos, g.half, material="servo")
+            else:
+                ET.SubElement(body, "geom", {"class": "sole", "name": g.name, "type": "capsule",
+                                             "fromto": _fmt(*g.fromto), "size": _fmt(g.radius),
+                                             "contype": str(contype), "conaffinity": str(conaffinity)})
+        if b.toe_joint is None:
+            ET.SubElement(body, "site", name=f"{side}_sole", pos=_fmt(0, 0, z_sole), size="0.005", group="4")
 
 
 def _leg(torso: ET.Element, side: str, p: RobotParams) -> None:

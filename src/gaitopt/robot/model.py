@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from . import mjcf
-from .parameters import FOOT_VARIANTS, RobotParams
+from .parameters import FOOT_VARIANTS, FootParams, RobotParams
 
 FOOT_NAMES = tuple(FOOT_VARIANTS)
 
@@ -46,6 +46,19 @@ def load_model(foot: str = "toed", params: RobotParams | None = None, scene: boo
     else:
         xml = scene_xml(params) if scene else robot_xml(params)
     return mujoco.MjModel.from_xml_string(xml)
+
+
+def foot_robot_params(foot: str = "toed", foot_params: FootParams | None = None) -> RobotParams:
+    """The named foot's robot, or with a foot of its own (a co-designed one, a walk's `foot_params`)."""
+    params = robot_params(foot)
+    return params if foot_params is None or foot_params == params.foot else replace(params, foot=foot_params)
+
+
+def load_foot_model(foot: str = "toed", foot_params: FootParams | None = None) -> mujoco.MjModel:
+    """The scene of the named foot (cached MJCF), or compiled for a foot of its own: what a walk's
+    replay, recording and video draw (a Trajectory's `foot` and `foot_params`)."""
+    params = foot_robot_params(foot, foot_params)
+    return load_model(foot) if params.foot == robot_params(foot).foot else load_model(foot, params=params)
 
 
 def write_mjcf(directory: str | Path, foot: str = "toed") -> list[Path]:

@@ -6,7 +6,11 @@ stability, sampled every 0.02 s (240 samples). The robot starts in the `home` ke
 
 One path simulates every walk (`WalkSimulator.run`): a batch of walks of one model, each with
 its own command sequence and, when perturbed, its own model fields (friction, masses, servo gain
-and torque limit, written with `Batch.expand`, so no model is rebuilt per walk). The batch steps
+and torque limit, written with `Batch.expand`, so no model is rebuilt per walk). A co-designed foot
+(gait.space, `codesign = "foot"`) is a walk's own model fields too: the foot's body positions,
+inertias, geom sizes and toe-spring stiffness (robot.foot_fields) written into a copy of the one
+compiled model, with mj_setConst and the mean inertia that the compiler derives from them, and each
+walk runs on its copy (`Batch.set_models`); a perturbation's fields then go on top. The batch steps
 in chunks of `CHUNK_SAMPLES` samples and records time, qpos and sensordata after every physics
 step; between chunks, walks that have ended leave the batch:
 
@@ -31,6 +35,7 @@ Nothing raises for a bad walk: a non-finite design is a walk of 0 samples.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 
@@ -41,8 +46,9 @@ from mujoco import batch as mjbatch
 from ..gait.functions import CYCLE_S
 from ..gait.space import PAPER_SPACE, GaitSpace
 from ..robot import load_model, robot_params
+from ..robot.foot_fields import FootFields
 from ..robot.mjcf import fixed_pose_deg
-from ..robot.parameters import RobotParams
+from ..robot.parameters import FootParams, RobotParams
 from .controllers import GyroStabilizer
 from .metrics import tilt_deg
 from .names import ModelIndex
@@ -94,6 +100,13 @@ class WalkSimulator:
         #: Whole-body CoM height of the nominal robot standing in the `home` pose, mm.
         self.standing_com_height_mm = float(data.subtree_com[self.index.torso_body, 2] * 1e3)
         self.total_mass_kg = float(self.model.body_subtreemass[0])
+        #: The foot's fields of this model, for the walks of a co-designed foot (None without co-design).
+        self.foot_fields = None
+        if space.codesign == "foot":
+            if not self.params.foot.has_toes:
+                raise ValueError(f"codesign: the foot design is of the toed foot, not the {foot} one")
+            self.foot_fields = FootFields(self.model, self.params)
+        self._foot_models: dict = {}
 
     def home_state(self) -> np.ndarray:
         """The `home` keyframe as an mjSTATE_FULLPHYSICS vector (the start of every walk)."""
@@ -146,26 +159,67 @@ class WalkSimulator:
         """Simulate several walks in one batch; `nthread` > 1 spreads them over threads."""
         xs = [np.asarray(x, dtype=float) for x in xs]
         perturbations = [p or NOMINAL for p in (perturbations or [None] * len(xs))]
-        ctrls = []
+        ctrls, feet, failures = [], [], {}
         space = self.space
-        for x, p in zip(xs, perturbations):
+        for i, (x, p) in enumerate(zip(xs, perturbations)):
             x = space.check(x)
+            feet.append(None)
             if p.design_noise_deg:  # the servo-angle error of the 16 coefficients of Eq. 10
                 x = x.copy()
                 x[: len(p.design_noise_deg)] += np.asarray(p.design_noise_deg)
             if not np.isfinite(x).all():
                 ctrls.append(None)
                 continue
+            try:
+                feet[-1] = space.foot_params(x)
+            except ValueError as exc:  # a foot outside what the foot can be: not simulated, like a non-finite design
+                ctrls.append(None)
+                failures[i] = str(exc)
+                continue
             ctrls.append(self._clip(perturbed_controls(self.controls(x, p.servo_delay_s), p)))
-        return self.run(ctrls, perturbations, nthread, xs)
+        if self.foot_fields is None:
+            return self.run(ctrls, perturbations, nthread, xs)
+        return self.run(ctrls, perturbations, nthread, xs, feet=feet, failures=failures)
+
+    def foot_model(self, foot: FootParams) -> mujoco.MjModel:
+        """This simulator's model with a co-designed foot of its structure: a copy with the foot's fields,
+        mj_setConst run and the mean inertia set as the compiler sets it (the mean of dof_M0). Kept per foot."""
+        if foot not in self._foot_models:
+            if len(self._foot_models) >= 256:
+                self._foot_models.clear()
+            model = self.foot_fields.apply(copy.copy(self.model), foot)
+            model.stat.meaninertia = float(np.mean(model.dof_M0))
+            self._foot_models[foot] = model
+        return self._foot_models[foot]
+
+    def _walk_models(self, feet, perturbations) -> list[mujoco.MjModel]:
+        """One model per walk: its foot's (the nominal foot where it has none), a perturbation's fields on a copy."""
+        out = []
+        data = None
+        for foot, p in zip(feet, perturbations):
+            model = self.foot_model(foot or self.params.foot)
+            if p.changes_model:
+                base = {**self._nominal, "body_mass": model.body_mass.copy(), "body_inertia": model.body_inertia.copy()}
+                model = copy.copy(model)
+                for name, value in model_fields(p, base).items():
+                    getattr(model, name)[...] = value
+                if data is None:
+                    data = mujoco.MjData(model)
+                mujoco.mj_setConst(model, data)  # as Batch.set_const does for expanded fields
+            out.append(model)
+        return out
 
     def simulate(self, ctrl: np.ndarray, perturbation: Perturbation | None = None) -> Trajectory:
         """Simulate a walk from a full command sequence (n_steps, nu), rad (e.g. a held pose)."""
         p = perturbation or NOMINAL
         return self.run([self._clip(perturbed_controls(np.asarray(ctrl, dtype=float), p))], [p], 0)[0]
 
-    def run(self, ctrls, perturbations, nthread: int = 0, xs=None) -> list[Trajectory]:
-        """Roll out command sequences (each (n_steps, nu) rad, or None for "not simulated")."""
+    def run(self, ctrls, perturbations, nthread: int = 0, xs=None, feet=None, failures=None) -> list[Trajectory]:
+        """Roll out command sequences (each (n_steps, nu) rad, or None for "not simulated").
+
+        `feet`: a co-designed foot per walk (FootParams, or None for the model's own), when the
+        simulator's space designs the foot; `failures`: why a walk at an index was not simulated.
+        """
         start = time.perf_counter()
         n = len(ctrls)
         if n == 0:
@@ -173,7 +227,14 @@ class WalkSimulator:
         xs = xs if xs is not None else [np.zeros(0)] * n
         ok = [c is not None and c.shape == (self.n_steps, self.model.nu) and np.isfinite(c).all() for c in ctrls]
         b = mjbatch.Batch(self.model, nsim=n, nthread=max(int(nthread), 1))
-        if any(p.changes_model for p in perturbations):
+        walk_feet = [self.params.foot] * n
+        walk_mass = [self.total_mass_kg] * n
+        if feet is not None:
+            models = self._walk_models(feet, perturbations)
+            b.set_models(models)
+            walk_feet = [f or self.params.foot for f in feet]
+            walk_mass = [float(self.foot_model(f).body_subtreemass[0]) for f in walk_feet]
+        elif any(p.changes_model for p in perturbations):
             per_sim = [model_fields(p, self._nominal) for p in perturbations]
             for name in _MODEL_FIELDS:
                 values = b.expand(name)
@@ -196,7 +257,7 @@ class WalkSimulator:
             chunk_steps = controller.steps_per_period(s.timestep_s)
         end_row = np.zeros(n, dtype=int)
         samples = np.zeros(n, dtype=int)
-        failure = ["non-finite design vector" if not good else "" for good in ok]
+        failure = [(failures or {}).get(i, "non-finite design vector") if not good else "" for i, good in enumerate(ok)]
         alive = np.array([i for i in range(n) if ok[i]], dtype=int)
         step = 0
         while len(alive) and step < self.n_steps:
@@ -228,10 +289,10 @@ class WalkSimulator:
             applied = controls[i, :, : self.model.nu]
             ctrl = np.vstack([applied, applied[-1:]])[:rows] if ok[i] else np.tile(self._fixed_ctrl, (rows, 1))
             out.append(Trajectory(
-                foot=self.foot, settings=s, index=self.index, foot_params=self.params.foot,
+                foot=self.foot, settings=s, index=self.index, foot_params=walk_feet[i],
                 time_s=arrays[_TIME][i, :rows, 0], qpos=arrays["qpos"][i, :rows], ctrl=ctrl,
                 sensordata=arrays["sensordata"][i, :rows], samples=int(samples[i]), failure=failure[i],
-                total_mass_kg=self.total_mass_kg, x=xs[i], wall_s=elapsed, servo_params=self.params.servo,
+                total_mass_kg=walk_mass[i], x=xs[i], wall_s=elapsed, servo_params=self.params.servo,
                 cycle_s=self.space.cycle_s(xs[i]) if len(xs[i]) == self.space.dim else CYCLE_S))
         return out
 
