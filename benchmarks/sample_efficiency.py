@@ -20,8 +20,10 @@ and its final gait is verified at the verify setting (`[simulation]`), as `gaito
   paper's 177.96 mm (for the robust objective: whose low quantile of Z_f does), and the wall
   time until then; a run that never gets there counts as "> B" walks and "never";
 - best feasible Z_f, mm, after all B walks, at the search setting;
-- verified: the feasible rate and median Z_f of the run's final (best) gait under `--verify-samples`
-  perturbed walks at the verify setting (gaitopt.verify.verify_design, seed 12345);
+- verified: the feasible rate and median Z_f of the run's result under `--verify-samples` perturbed
+  walks at the verify setting (gaitopt.verify.verify_design, seed 12345); the result is what
+  `gaitopt optimize` would return: the best evaluation (paper objective), or the best of the top 5
+  on 15 hold-out draws at the verify setting (robust objective, verify.choose_result);
 - ask/tell overhead: the method's own time per simulation, ms: wall time of the run minus the time
   it waited on simulations (submitting and collecting them), over the simulations it ran. It
   includes the run database's bookkeeping, which every method shares.
@@ -230,6 +232,31 @@ def final_design(rows):
     if not finite:
         return None
     return min(finite, key=lambda r: (not r.feasible, r.objective, r.seq))
+
+
+def chosen_design(rows, directory: Path, judged: GaitProblem, log=print):
+    """The run's result as `gaitopt optimize` chooses it (verify.choose_result): for a robust problem,
+    the best of its top `robust.holdout_top` on `robust.holdout_draws` hold-out draws at the verify
+    setting (cached in the run database), else its best row. None without rows."""
+    if objective_name(judged) != "robust":
+        return final_design(rows)
+    from types import SimpleNamespace
+
+    from gaitopt.executors.cores import available_cores
+    from gaitopt.verify import choose_result
+
+    if not any(r.status == "ok" for r in rows):
+        return None
+    robust = RunConfig().robust
+    with RunDatabase.in_directory(directory) as store:
+        cached = store.info().get("holdout")
+        start = time.perf_counter()
+        chosen = choose_result(judged, rows, robust.holdout_top, robust.holdout_draws, nthread=available_cores(),
+                               cached=cached)
+        if chosen["holdout"] is not None and chosen["holdout"] != cached:
+            store.set_info(holdout=chosen["holdout"])
+            log(f"    chose the result on hold-out draws in {time.perf_counter() - start:.0f} s")
+    return SimpleNamespace(x=chosen["x"], feasible=chosen["feasible"])
 
 
 def verified(row, directory: Path, judged: GaitProblem, samples: int, log=print) -> dict:
@@ -444,7 +471,8 @@ def run_objective(problem: GaitProblem, judged: GaitProblem, methods: list[str],
                 table.setdefault(variant, {"skipped": run["skipped"]})
                 continue
             stats = run_stats(run["rows"], budget, args.target_mm, problem.foot, k)
-            stats.update(verified(final_design(run["rows"]), run["directory"], judged, args.verify_samples, log))
+            result = chosen_design(run["rows"], run["directory"], judged, log)
+            stats.update(verified(result, run["directory"], judged, args.verify_samples, log))
             t = run["timing"]
             stats["own_ms_per_simulation"] = (1000 * (t["wall_s"] - t["waited_s"]) / t["simulations"]
                                               if t["simulations"] else math.nan)
