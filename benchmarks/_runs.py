@@ -47,6 +47,9 @@ def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, work
            "feasible": chosen["feasible"], "forward_mm": m.get("forward_mm"), "forward_q_mm": score.get("forward_q_mm"),
            "walks_feasible_share": score.get("walks_feasible_share"), "slip_mm": m.get("slip_mm"),
            "steps": m.get("steps"), "air_fraction": m.get("air_fraction"), "clearance_mm": m.get("clearance_mm"),
+           "cost_of_transport": m.get("cost_of_transport"), "rollover_share": m.get("rollover_share"),
+           "toe_load_share_mean": m.get("toe_load_share_mean"), "electrical_j": m.get("electrical_j"),
+           "foot": config.foot,
            "search_settings": problem.describe(), "verify_settings": judged.describe(),
            "x": [float(v) for v in chosen["x"]], "search_s": search_s, "choose_s": choose_s}
     tick = time.perf_counter()

@@ -8,7 +8,8 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   among the top 5 on 15 hold-out draws at the verify setting;
 - `previous` (the default until issue 19): no walking constraints, K = 5 walks (racing after the
   nominal one) on 4 draws shared by the whole run, searched at the verify setting (RK4 1 ms);
-- `paper`: the paper's Eq. 16 on the nominal walk, searched at the search setting.
+- `paper`: the paper's Eq. 16 on the nominal walk, searched at the search setting;
+- `flat`: the default on the flat sole of the same outline (issue 21: toes against a flat sole).
 
 Per run: nominal Z_f at the verify setting, steps, time in the air, slip, the verified feasible
 rate and median Z_f under `--draws` new perturbations, the weakest factor, and the wall time of the
@@ -36,8 +37,10 @@ CONFIGS = {
     "previous": {"walking.required": False, "robust.stages": [1, 5], "robust.fresh_draws": False,
                  "robust.holdout_draws": 0, "search.integrator": "rk4", "search.timestep_s": 0.001},
     "paper": {"objective": "paper"},
+    "flat": {"foot": "flat"},
 }
-KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_forward_median_mm")
+KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_forward_median_mm",
+        "cost_of_transport", "rollover_share", "toe_load_share_mean")
 
 
 def spread(values) -> str:
@@ -66,6 +69,16 @@ def front(directory: Path, config: str, seed: int, budget: int, n: int, draws: i
         out.append({"seq": r.seq, "feasible_rate": v["feasible_rate"], "forward_median_mm": v["forward_mm"]["median"]})
     cache.write_text(json.dumps(out))
     return out
+
+
+def nominal_extras(config: str, seed: int, budget: int, x) -> dict:
+    """The metrics a row of an older version lacks, from its result's nominal walk at the verify setting."""
+    from gaitopt.config import load_config
+
+    overrides = {**CONFIGS[config], "budget": budget, "seed": seed}
+    m = load_config(None, overrides).problem("verify").single_walk().evaluate(x)
+    return {k: m.get(k) for k in ("cost_of_transport", "rollover_share", "toe_load_share_mean", "electrical_j")} | {
+        "foot": CONFIGS[config].get("foot", "toed")}
 
 
 def main() -> None:
@@ -97,6 +110,9 @@ def main() -> None:
                 r = done[key]
                 print(f"{name} seed {seed}: Z_f {r['forward_mm']:.1f} mm, verified {r['verified_feasible_rate']:.2f}, "
                       f"search {r['search_s']:.0f} s", flush=True)
+            if "cost_of_transport" not in done[key]:  # a row cached before the energy metrics: walk its result again
+                done[key].update(nominal_extras(name, seed, args.budget, done[key]["x"]))
+                cache.write_text(json.dumps(done, default=float))
             rows.append(done[key])
     if args.figure and args.front:
         import matplotlib
@@ -105,7 +121,7 @@ def main() -> None:
         import matplotlib.pyplot as plt
 
         fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
-        for name, colour in zip(args.configs, ("tab:blue", "tab:orange", "tab:green")):
+        for name, colour in zip(args.configs, ("tab:blue", "tab:orange", "tab:green", "tab:red")):
             for k, r in enumerate(x for x in rows if x["config"] == name):
                 pts = front(out / f"{name}-b{args.budget}-s{r['seed']}", name, r["seed"], args.budget, args.front,
                             args.front_draws)
@@ -121,7 +137,7 @@ def main() -> None:
     if args.json:
         print(json.dumps({"budget": args.budget, "draws": args.draws, "runs": rows}, default=float))
         return
-    print(f"\nsao, {args.budget} walks per run, toed foot; verified at the verify setting with {args.draws} new draws")
+    print(f"\nsao, {args.budget} walks per run (config flat: the flat foot, else the toed); verified at the verify setting with {args.draws} new draws")
     print(f"{'config':9} {'seed':>4} {'Z_f mm':>7} {'steps':>5} {'air':>5} {'slip mm':>7} {'feasible':>8} "
           f"{'verified':>8} {'median Z_f':>10} {'contact':>7} {'weakest':>10} {'search s':>8} {'choose s':>8} {'verify s':>8}")
     for r in rows:
@@ -133,7 +149,7 @@ def main() -> None:
     print()
     for name in args.configs:
         mine = [r for r in rows if r["config"] == name]
-        print(f"{name:9} " + "; ".join(f"{k} {spread([r[k] for r in mine])}" for k in KEYS))
+        print(f"{name:9} " + "; ".join(f"{k} {spread([r.get(k) for r in mine])}" for k in KEYS))
 
 
 if __name__ == "__main__":
