@@ -6,7 +6,8 @@ objective: the paper's (Eq. 16 on the nominal walk) and the robust default of `g
 is a method with the problem's prior designs offered (`prior`, the same designs for every method,
 see gaitopt/optimizers/initial.py) or not (`no-prior`), or a part of sao switched off (the
 ablation, with the prior, on the first objective only): `sao-no-trust-region`, `sao-no-local`,
-`sao-no-confidence-bound`, `sao-single-network`. Each run keeps its database in
+`sao-no-confidence-bound`, `sao-single-network`, `sao-refit-half` (half the epochs of each warm
+refit). Each run keeps its database in
 DIR/<foot>/<objective>/<prior|no-prior>/<variant>/seed<S>-budget<B>/run.db: running the command
 again resumes unfinished runs, only reads finished ones, and reuses each run's verification
 (verify.json beside it). Per variant, median [min - max] over seeds of:
@@ -33,7 +34,7 @@ reached, for targets Z_f = 50, 60, ..., 300 mm (a pair is reached once a feasibl
 far): a higher curve reaches more targets with fewer simulations.
 
     python benchmarks/sample_efficiency.py [--budget 600] [--seeds 0-4] [--methods sao,de,...]
-        [--objective both|paper|robust] [--prior both|on|off] [--no-ablation] [--integrator NAME]
+        [--objective both|paper|robust] [--prior both|on|off] [--no-ablation] [--ablations A,B] [--integrator NAME]
         [--timestep S] [--verify-samples 20]
         [--workers N | --scheduler local:N] [--out DIR] [--quick] [--json]
 """
@@ -74,6 +75,9 @@ def ablations(sao) -> dict:
         "sao-no-local": dataclasses.replace(sao, local_points=0),
         "sao-no-confidence-bound": dataclasses.replace(sao, kappa=0.0),
         "sao-single-network": dataclasses.replace(sao, surrogate=dataclasses.replace(sao.surrogate, n_models=1)),
+        # half the warm refit's epochs: half the fit's cost (benchmarks/sao_cost.py), same look-ahead ranking there
+        "sao-refit-half": dataclasses.replace(sao, surrogate=dataclasses.replace(
+            sao.surrogate, refit_epochs=sao.surrogate.refit_epochs // 2)),
     }
 
 
@@ -91,12 +95,14 @@ class Variant:
         return self.name if self.prior else f"{self.name} (no prior)"
 
 
-def variants(methods: list[str], priors: list[bool], ablation: bool) -> list[Variant]:
-    """Every method under every prior setting, then the sao ablation (with the prior)."""
+def variants(methods: list[str], priors: list[bool], ablation, only_ablation: list[str] | None = None) -> list[Variant]:
+    """Every method under every prior setting, then the sao ablation (with the prior; `only_ablation`:
+    just those of its variants)."""
     config = RunConfig()
     out = [Variant(m, m, p, getattr(config, m.replace("-", "_"))) for p in priors for m in methods]
     if ablation and "sao" in methods:
-        out += [Variant(name, "sao", True, options) for name, options in ablations(config.sao).items()]
+        out += [Variant(name, "sao", True, options) for name, options in ablations(config.sao).items()
+                if not only_ablation or name in only_ablation]
     return out
 
 
@@ -416,7 +422,8 @@ def _spread(s: dict, fmt) -> str:
 
 COLOURS = {"sao": "tab:red", "de": "tab:blue", "cmaes": "tab:green", "random": "tab:gray", "optuna-tpe": "tab:orange",
            "optuna-gp": "tab:brown", "nevergrad": "tab:purple", "sao-no-trust-region": "tab:pink",
-           "sao-no-local": "tab:olive", "sao-no-confidence-bound": "tab:cyan", "sao-single-network": "black"}
+           "sao-no-local": "tab:olive", "sao-no-confidence-bound": "tab:cyan", "sao-single-network": "black",
+           "sao-refit-half": "goldenrod"}
 
 
 def plot_ecdf(curves: dict, out: Path, budget: int, title: str, n_seeds: int, name: str = "ecdf.png") -> Path:
@@ -465,7 +472,7 @@ def run_objective(problem: GaitProblem, judged: GaitProblem, methods: list[str],
     table: dict = {}
     curves: dict = {}
     for seed in seeds:
-        for variant in variants(methods, priors, ablation):
+        for variant in variants(methods, priors, ablation, args.ablations):
             run = run_variant(problem, variant, seed, budget, executor, out, log)
             if "skipped" in run:
                 table.setdefault(variant, {"skipped": run["skipped"]})
@@ -557,6 +564,8 @@ def main() -> None:
     parser.add_argument("--prior", choices=("both", "on", "off"), default="both",
                         help="run the methods with the prior designs, without, or both (default)")
     parser.add_argument("--no-ablation", action="store_true", help="skip the sao ablation")
+    parser.add_argument("--ablations", default=None, type=lambda t: [v.strip() for v in t.split(",") if v.strip()],
+                        help="only these variants of the sao ablation (comma-separated; default all)")
     parser.add_argument("--foot", choices=("toed", "flat"), default="toed")
     parser.add_argument("--integrator", default=None, choices=("rk4", "implicitfast", "euler", "implicit"),
                         help="integrator of the search (default: the search setting's)")
