@@ -69,6 +69,22 @@ def test_outcomes_round_trip_and_failures_keep_their_error(tmp_path):
     assert bad.error == "RuntimeError: boom" and bad.wall_s == 0.5
 
 
+def test_rows_carry_when_they_were_admitted_and_finished(tmp_path):
+    """The timestamps a benchmark's wall-time-to-target reads: admission, then the stored outcome."""
+    import time
+
+    before = time.time()
+    with RunDatabase.in_directory(tmp_path) as db:
+        first = db.insert_running(X[0])
+        pending = db.insert_running(X[1])
+        db.finish(first, ok(1.0))
+        done, running = db.rows()
+    after = time.time()
+    assert before <= done.started_at <= done.finished_at <= after
+    assert before <= running.started_at <= after and running.finished_at is None
+    assert running.seq == pending and running.status == "running"
+
+
 CRASH = textwrap.dedent("""
     import os, signal, sys
     import numpy as np
