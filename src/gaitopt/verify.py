@@ -11,6 +11,11 @@ gait is re-simulated
    `factor_draws` draws, each keeping only that factor, and the factor that breaks the gait most),
 5. under lateral pushes of growing impulse on the torso: the largest impulse survived, in N*s.
 
+A gait given as joint frames (gait.frames: a ZMP walk) gets the same checks, except the `design`
+factor: it perturbs Eq. 1's coefficients, which frames do not have, so it is skipped (absent from
+`by_factor`, not applied in the joint draws; `skipped_factors` says why); trim and backlash still
+act on the frames' commands.
+
 Tolerances (dt/2 and contact model): forward 5 mm, lateral 5 mm, yaw 1 deg. A gait is "robust"
 when both checks hold and at least 80 % of the joint draws are feasible; else "fragile".
 """
@@ -94,9 +99,21 @@ def largest_push_survived(problem: GaitProblem, x: np.ndarray, tick=None) -> flo
     return best
 
 
+#: Why a factor does not act on a joint-frames gait.
+FRAMES_SKIP_DESIGN = ("a joint-frames gait has no Eq. 1 coefficients to perturb; servo angle error reaches its "
+                      "commands through trim and backlash")
+
+
 def factors_for(problem: GaitProblem) -> tuple[str, ...]:
-    """The perturbation factors that can act on the problem's gaits (an open-loop gait reads no gyro)."""
-    return tuple(f for f in FACTORS if f != "gyro" or problem.space.stabilizer != "none")
+    """The perturbation factors that can act on the problem's gaits (an open-loop gait reads no gyro,
+    joint frames have no coefficients for design noise)."""
+    return tuple(f for f in FACTORS if (f != "gyro" or problem.space.stabilizer != "none")
+                 and (f != "design" or problem.space.design_noise_applies))
+
+
+def skipped_factors(problem: GaitProblem) -> dict:
+    """Factor -> why it is left out for this problem's gaits, for the factors a user would look for."""
+    return {} if problem.space.design_noise_applies else {"design": FRAMES_SKIP_DESIGN}
 
 
 def verify_design(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, factor_draws: int = 10,
@@ -139,6 +156,7 @@ def verify_design(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, f
     report = {
         "foot": problem.foot,
         "x": [float(v) for v in x],
+        "gait": problem.space.describe(),
         "settings": problem.describe(),
         "draws": draws,
         "seed": seed,
@@ -152,6 +170,7 @@ def verify_design(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, f
         "contact_model_within_tolerance": contact_ok,
         "feasible_rate": rate,
         "by_factor": by_factor,
+        "skipped_factors": skipped_factors(problem),
         "weakest_factor": weakest,
         "push_impulse_survived_ns": largest_push_survived(problem, x, tick),
         "verdict": "robust" if runs and rate >= ROBUST_RATE and dt_ok and contact_ok else "fragile",

@@ -10,8 +10,8 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
-from .common import (FEET, add_gait_arguments, check_out_dir, foot_line, foot_summary, load_gait, parse_number,
-                     print_json, servo_overrides, write_json)
+from .common import (FEET, add_gait_arguments, check_out_dir, foot_line, foot_summary, frames_verify_path, load_gait,
+                     parse_number, print_json, servo_overrides, write_json)
 from ..optimizers.minimize import METHODS
 from ..problem.ranking import total_walks
 
@@ -57,6 +57,8 @@ def register(sub) -> None:
     add_gait_arguments(p)
     p.add_argument("--draws", type=str, default="50", help="perturbed walks, one per draw (default 50)")
     p.add_argument("--seed", type=str, default="12345", help="seed of the perturbations")
+    p.add_argument("--factor-draws", type=str, default="10",
+                   help="draws of each one-factor check (at most --draws; default 10)")
     p.add_argument("--json", action="store_true", help="one JSON object")
     p.set_defaults(func=cmd_verify)
 
@@ -313,13 +315,17 @@ def cmd_verify(args) -> int:
 
     draws = parse_number("draws", args.draws, int, 0, 10000)
     seed = parse_number("seed", args.seed, int, 0, 2**32 - 1)
+    factor_draws = parse_number("factor-draws", args.factor_draws, int, 0, 10000)
     x, problem, source = load_gait(args, allow_default=False)
-    report = verify_design(problem, x, draws=draws, seed=seed, progress=None if args.json else _walks_bar("verify"))
+    report = verify_design(problem, x, draws=draws, seed=seed, factor_draws=factor_draws,
+                           progress=None if args.json else _walks_bar("verify"))
     foot = foot_summary(problem, x)
     if foot:
         report["foot_params"] = foot
     if args.run_dir:
         write_json(Path(args.run_dir) / "verify.json", report)
+    elif args.frames:  # beside the frames, where `gaitopt report --frames` finds it
+        write_json(frames_verify_path(args.frames), report)
     if args.json:
         print_json({k: v for k, v in report.items() if k != "perturbed"})
         return 0
@@ -337,6 +343,8 @@ def cmd_verify(args) -> int:
     print(f"  feasible in {report['feasible_rate'] * 100:.0f} % of perturbed walks -> {report['verdict']}")
     print("  one factor at a time: " + ", ".join(f"{k} {v * 100:.0f} %" for k, v in report["by_factor"].items())
           + f"; weakest: {report['weakest_factor']}")
+    for factor, why in report["skipped_factors"].items():
+        print(f"  factor {factor} skipped: {why}")
     print(f"  largest lateral push survived: {report['push_impulse_survived_ns']:.2f} N*s")
     for key, unit in (("forward_mm", "mm"), ("lateral_mm", "mm"), ("yaw_deg", "deg"), ("com_height_mm", "mm"), ("slip_mm", "mm")):
         spread = report[key]

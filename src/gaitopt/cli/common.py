@@ -1,7 +1,8 @@
 """What the `gaitopt` commands share: number flags, JSON output, and where a gait comes from.
 
 A gait is named by a run directory (its best.json and the run's physics), by `--params FILE`,
-or by neither (the documented default gait); `--config FILE` sets the physics from its
+by `--frames FILE` (joint frames in walk time, gait.frames: a ZMP walk from `gaitopt zmp -o`),
+or by none of them (the documented default gait); `--config FILE` sets the physics from its
 `[simulation]` table, so any gait can be re-simulated under any setting.
 """
 
@@ -48,14 +49,59 @@ def add_gait_arguments(p, run_dir_optional: bool = True) -> None:
     p.add_argument("run_dir", nargs="?" if run_dir_optional else None, metavar="RUN_DIR",
                    help="the best design of this run (directory)")
     p.add_argument("--params", metavar="FILE", help="JSON or TOML file with key x (16 numbers, deg, and a widened space's extras)")
-    p.add_argument("--foot", choices=FEET, default=None, help="default: the run's or params file's foot, else toed")
+    add_frames_argument(p)
+    p.add_argument("--foot", choices=FEET, default=None,
+                   help="default: the run's, params or frames file's foot, else toed")
     p.add_argument("--config", metavar="FILE.toml", default=None,
                    help="simulate under this file's [simulation] settings")
     p.add_argument("--servo", metavar="SERVO.toml", default=None, help="servo model from `gaitopt sysid`")
 
 
+def add_frames_argument(p) -> None:
+    """--frames FILE: a joint-frames gait (gait.frames) as the gait source."""
+    p.add_argument("--frames", metavar="FILE",
+                   help="JSON joint frames in walk time (joint_names, frame_s, joints_deg; `gaitopt zmp -o DIR` "
+                        "writes DIR/zmp_walk.json): walked as a gait with no design variables")
+
+
+def load_frames(args):
+    """(x, problem, source) of the joint-frames gait `--frames FILE` names (gait.frames.FrameGait).
+
+    x is empty (frames have no design variables) and the problem is the default one with the
+    frames as its gait source: the same foot, physics, servo model and constraints as a params
+    file gets (--foot, else the file's foot, else toed; --config; --servo).
+    """
+    from dataclasses import replace
+
+    import numpy as np
+
+    from ..config import RunConfig, load_config
+    from ..gait.frames import load_frames as read_frames
+
+    path = args.frames
+    if getattr(args, "run_dir", None) or getattr(args, "params", None):
+        raise InputError("source: give one of RUN_DIR, --params FILE or --frames FILE")
+    gait = read_frames(path)
+    foot = getattr(args, "foot", None) or gait.foot or "toed"
+    if foot not in FEET:
+        raise InputError(f"foot: '{foot}' is not one of {', '.join(FEET)}")
+    changes = {"foot": foot, "space": gait, "lower": (), "upper": ()}
+    if getattr(args, "config", None):
+        changes["settings"] = load_config(args.config).simulation
+    servo = load_servo(args)
+    if servo is not None:
+        changes["servo"] = servo
+    return np.zeros(0), replace(RunConfig().problem(), **changes), f"joint frames in {path}, {foot} foot"
+
+
+def frames_verify_path(frames) -> Path:
+    """Where `gaitopt verify --frames FILE` writes its report: FILE.verify.json beside FILE."""
+    path = Path(frames)
+    return path.with_name(f"{path.stem}.verify.json")
+
+
 def load_gait(args, allow_default: bool = True):
-    """(x, problem, source) of the gait that RUN_DIR, --params or neither names.
+    """(x, problem, source) of the gait that RUN_DIR, --params, --frames (`load_frames`) or none names.
 
     The problem is the run's own (its stored config: foot, physics, servo model, constraints) or,
     for a params file, the default problem; --config replaces its physics, --foot its foot and
@@ -68,6 +114,8 @@ def load_gait(args, allow_default: bool = True):
     from ..problem.defaults import DEFAULT_BOUNDS, DEFAULT_GAIT
     from ..storage.rundb import RunDatabase
 
+    if getattr(args, "frames", None):
+        return load_frames(args)
     run_dir, params = getattr(args, "run_dir", None), getattr(args, "params", None)
     if run_dir and params:
         raise InputError("source: give either RUN_DIR or --params FILE, not both")
@@ -89,7 +137,7 @@ def load_gait(args, allow_default: bool = True):
     elif allow_default:
         x, data, source = DEFAULT_GAIT.copy(), {}, "default gait"
     else:
-        raise InputError("source: give either RUN_DIR or --params FILE")
+        raise InputError("source: give RUN_DIR, --params FILE or --frames FILE")
     changes = {}
     if getattr(args, "config", None):
         changes["settings"] = load_config(args.config).simulation

@@ -1,6 +1,6 @@
 """Sub-commands `export`, `play` and `sysid`: from a simulated gait to the real KHR-3HV.
 
-    gaitopt export RUN_DIR | --params FILE [--foot toed|flat] [--robot FILE] [--period-ms 20]
+    gaitopt export RUN_DIR | --params FILE | --frames FILE [--foot toed|flat] [--robot FILE] [--period-ms 20]
                    [--sample middle|start] [--format csv|json] -o FILE
     gaitopt play FILE --port DEV | --port BUS=DEV ... [--dry-run] [--robot FILE] [--max-step-deg D]
                  [--speed S] [--log LOG.csv]
@@ -10,6 +10,11 @@
 Bad input is one line on stderr and exit status 2 (an InputError naming the field and the
 allowed range); a playback that stops early (Ctrl-C, a servo that does not answer) says where
 it stopped and exits 1 (130 after Ctrl-C).
+
+A joint-frames gait (`--frames FILE`, gait.frames: a ZMP walk) is already servo angles: its
+frames are sent as they are, each at its own time (`--sample start`, the period the file's
+`frame_s` unless --period-ms resamples it), with the crouch from `home` before them and the
+return to `home` after, as the simulator walks them.
 
 Export and play check frames against one table of limits (`krs.limit_table` of the robot file):
 export refuses to write, and play (dry run or not) to send, a frame outside a joint's limits
@@ -26,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .common import FEET, foot_line, parse_number
+from .common import FEET, add_frames_argument, foot_line, parse_number
 
 
 def register(sub) -> None:
@@ -34,11 +39,13 @@ def register(sub) -> None:
     p = sub.add_parser("export", help="write a gait as KRS servo frames (CSV or JSON) for the real robot")
     p.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="export RUN_DIR/best.json")
     p.add_argument("--params", metavar="FILE", help="JSON or TOML file with key x (16 numbers, deg)")
-    p.add_argument("--foot", choices=FEET, default=None, help="default: the params file's foot, else toed")
+    add_frames_argument(p)
+    p.add_argument("--foot", choices=FEET, default=None, help="default: the params or frames file's foot, else toed")
     p.add_argument("--robot", metavar="FILE", help="robot file read over the packaged KHR-3HV one (IDs, trims, limits)")
-    p.add_argument("--period-ms", default="20", help="servo period, ms (2..100, default 20)")
-    p.add_argument("--sample", choices=("middle", "start"), default="middle",
-                   help="take each frame's command at the middle (default) or the start of its period")
+    p.add_argument("--period-ms", default=None, help="servo period, ms (2..100, default 20; --frames: its frame_s)")
+    p.add_argument("--sample", choices=("middle", "start"), default=None,
+                   help="take each frame's command at the middle (default) or the start of its period "
+                        "(--frames: start, the frames as they are)")
     p.add_argument("--format", choices=("csv", "json"), default=None, help="default: from -o's suffix, else csv")
     p.add_argument("-o", "--output", required=True, metavar="FILE", help="frames file to write")
     p.set_defaults(func=cmd_export)
@@ -88,7 +95,7 @@ def _design(args):
     if args.params:
         return load_params(args.params)
     if not args.run_dir:
-        raise InputError("params: give a run directory (RUN_DIR/best.json) or --params FILE")
+        raise InputError("params: give a run directory (RUN_DIR/best.json), --params FILE or --frames FILE")
     run_dir = Path(args.run_dir)
     if not run_dir.is_dir():
         raise InputError(f"run_dir: '{run_dir}' is not a directory")
@@ -99,22 +106,43 @@ def _design(args):
     return load_params(best)
 
 
+def _frames_design(args):
+    """(x, space, foot, period_s, sample) of `--frames FILE`: the frames as they are, at their own period."""
+    from ..gait.frames import load_frames
+
+    if args.run_dir or args.params:
+        raise InputError("source: give one of RUN_DIR, --params FILE or --frames FILE")
+    gait = load_frames(args.frames)
+    if args.sample == "middle":
+        raise InputError("sample: the frames of --frames are servo angles already and are sent at their own "
+                         "times (start); give no --sample middle with them")
+    period_ms = gait.frame_s * 1e3 if args.period_ms is None else args.period_ms
+    period_s = parse_number("period-ms", str(period_ms), float, 2, 100, " ms") / 1e3
+    return np.zeros(0), gait, args.foot or gait.foot or "toed", period_s, "start"
+
+
 def cmd_export(args) -> int:
     from ..gait.params_io import gait_space_of
     from ..gait.space import GYRO_VARIABLES
     from ..hardware import krs
     from ..robot.foot_design import describe_foot
 
-    x, data = _design(args)
-    foot = args.foot or data.get("foot", "toed")
+    if args.frames:
+        x, space, foot, period_s, sample = _frames_design(args)
+    else:
+        x, data = _design(args)
+        foot = args.foot or data.get("foot", "toed")
+        space = gait_space_of(data)
+        period_s = parse_number("period-ms", args.period_ms or "20", float, 2, 100, " ms") / 1e3
+        sample = args.sample or "middle"
     if foot not in FEET:
         raise InputError(f"foot: '{foot}' is not one of {', '.join(FEET)}")
-    space = gait_space_of(data)
     if space.codesign == "foot" and foot != "toed":
         raise InputError(f"foot: the design co-designs the toed foot (space.codesign = foot); '{foot}' does not apply")
-    period_s = parse_number("period-ms", args.period_ms, float, 2, 100, " ms") / 1e3
     robot = krs.load_robot(args.robot)
-    frames = krs.walk_frames(x, robot, period_s=period_s, foot=foot, sample=args.sample, space=space)
+    frames = krs.walk_frames(x, robot, period_s=period_s, foot=foot, sample=sample, space=space)
+    if args.frames:
+        frames.extra["gait"] = space.describe()
     designed = space.foot_params(x)
     if designed is not None:  # the servos take the gait's joints only: say which foot they were designed for
         frames.extra["foot_params"] = describe_foot(designed)

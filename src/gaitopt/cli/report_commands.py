@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import add_gait_arguments, load_gait, parse_number
+from .common import FEET, add_frames_argument, add_gait_arguments, frames_verify_path, load_gait, parse_number
 
 
 def register(sub) -> None:
@@ -18,7 +18,15 @@ def register(sub) -> None:
 
     size = f"{DEFAULT_WIDTH}x{DEFAULT_HEIGHT}"
     p = sub.add_parser("report", help="write RUN_DIR/report/index.html: table, figures, video, 3-D replay")
-    p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (run.db), or a folder of run directories")
+    p.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="a run directory (run.db), or a folder of run directories")
+    p.add_argument("--params", metavar="FILE", help="instead: the page of one design (a params file)")
+    add_frames_argument(p)
+    p.add_argument("--foot", choices=FEET, default=None, help="--params/--frames: default the file's foot, else toed")
+    p.add_argument("--config", metavar="FILE.toml", default=None, help="--params/--frames: simulate under this "
+                                                                      "file's [simulation] settings")
+    p.add_argument("--servo", metavar="SERVO.toml", default=None, help="servo model from `gaitopt sysid`")
+    p.add_argument("-o", "--out", metavar="DIR", default=None,
+                   help="--params/--frames: write DIR/index.html (default: the file's folder/report)")
     p.add_argument("--no-video", action="store_true", help="skip rendering the video")
     p.add_argument("--size", default=size, metavar="WxH", help=f"video frame size, px (default {size})")
     p.add_argument("--fps", default=str(DEFAULT_FPS), help=f"video frames per second (default {DEFAULT_FPS})")
@@ -75,6 +83,21 @@ def cmd_report(args) -> int:
 
     width, height = _size(args.size)
     fps = _number("fps", args.fps, 1, 120)
+    if args.frames or args.params:  # one gait, no run: the same page, titled with its source
+        from ..report.html import REPORT_DIR, write_gait_report
+
+        x, problem, source = load_gait(args, allow_default=False)
+        named = Path(args.frames or args.params)
+        out = Path(args.out) if args.out else named.parent / REPORT_DIR
+        verify = frames_verify_path(args.frames) if args.frames else None
+        path = write_gait_report(problem, x, source, out, verify_json=verify, video=not args.no_video, width=width,
+                                 height=height, fps=fps, view=args.view)
+        print(path)
+        return 0
+    if not args.run_dir:
+        raise InputError("source: give RUN_DIR, --params FILE or --frames FILE")
+    if args.out:
+        raise InputError("out: a run's report goes to RUN_DIR/report; -o is for --params or --frames")
     path = write_report(args.run_dir, video=not args.no_video, width=width, height=height, fps=fps, view=args.view)
     print(path)
     return 0

@@ -4,6 +4,8 @@
     gaitopt zmp --step-length 25 --com-height 220 --json
     gaitopt zmp -o out/zmp                        # out/zmp/zmp_walk.json (frames), out/zmp/zmp_fit.json (params)
     gaitopt walk --params out/zmp/zmp_fit.json    # the fit is a params file like any other gait
+    gaitopt walk --frames out/zmp/zmp_walk.json   # the walk itself is a gait source too (gait.frames):
+    gaitopt verify --frames out/zmp/zmp_walk.json #   walk, verify, report, video and export take --frames
 
 Needs the optional extra `zmp` (placo); without it the command ends with one line saying so.
 """
@@ -66,7 +68,8 @@ def _frames_payload(walk, result: dict) -> dict:
         "frame_s": float(walk.times_s[1] - walk.times_s[0]),
         "joint_names": list(walk.joint_names),
         "times_s": [float(walk.start_s + t) for t in walk.times_s],
-        "joints_deg": [[round(float(v), 6) for v in row] for row in walk.joints_deg],
+        "start_s": float(walk.start_s),
+        "joints_deg": [[float(v) for v in row] for row in walk.joints_deg],  # full precision: walks as the plan
         "com_planned_mm": [[float(v) * 1e3 for v in row] for row in walk.com_m],
         "zmp_planned_mm": [[float(v) * 1e3 for v in row] for row in walk.zmp_m],
         "zmp_inside_mm": [float(v) for v in walk.zmp_inside_mm],

@@ -64,6 +64,14 @@ class GaitSpace:
     #: "none" (the gait alone) or "foot" (the toed foot's five variables after the gait's, robot.foot_design).
     codesign: str = "none"
 
+    #: Where a held command period (`SimSettings.command_period_s` > 0) samples the gait: its middle
+    #: (a joint-frames gait, gait.frames, samples the start). Not a field: the same for every space.
+    command_sample = "middle"
+    #: Whether verify's design noise (+-0.5 deg on Eq. 1's 16 coefficients) applies (not to joint frames).
+    design_noise_applies = True
+    #: What `GaitProblem.describe` calls it.
+    label = "gait space"
+
     def __post_init__(self):
         if self.stabilizer not in STABILIZERS:
             raise ValueError(f"stabilizer: '{self.stabilizer}' is not one of {', '.join(STABILIZERS)}")

@@ -275,7 +275,7 @@ class GaitProblem(Problem):
     def describe(self) -> str:
         """One line naming the physics and, when widened, the design space."""
         text = self.settings.describe()
-        return text if self.space.is_paper else f"{text}; gait space {self.space.describe()}"
+        return text if self.space.is_paper else f"{text}; {self.space.label} {self.space.describe()}"
 
     def penalty(self, metrics: dict) -> float:
         """P of Eq. 15 (fixed signs) from a walk's metrics; Y_min from the walk's own standing CoM."""

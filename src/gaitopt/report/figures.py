@@ -356,10 +356,13 @@ def save_figure(fig: Figure, directory: str | Path, name: str) -> dict[str, Path
 
 
 def write_figures(runset, rec, directory: str | Path) -> dict[str, dict[str, Path]]:
-    """Draw every figure of FIGURES and save it as PNG and SVG; returns {name: {png, svg}}."""
+    """Draw every figure of FIGURES and save it as PNG and SVG; returns {name: {png, svg}}.
+    Without a runset (a gait's report, not a run's) only the figures of the walk."""
     out = {}
     with rc_context(_RC):
         for name, (source, draw) in FIGURES.items():
+            if source == "runs" and runset is None:
+                continue
             fig = draw(runset if source == "runs" else rec)
             out[name] = save_figure(fig, directory, name)
     return out

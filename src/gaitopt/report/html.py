@@ -15,6 +15,7 @@ import json
 import math
 import sys
 import time
+from dataclasses import asdict
 from importlib.resources import files
 from pathlib import Path
 
@@ -52,6 +53,22 @@ EXTRA = [
     ("cop_margin_mm", "least CoP distance inside the support polygon", "mm", 1),
 ]
 _FUNCTIONS = ("roll (hip and ankle)", "hip pitch", "knee pitch", "ankle pitch")
+#: Caption of each figure.
+CAPTIONS = {
+    "fig5_convergence": "Fig. 5: convergence. Best feasible objective F and the forward distance of that design "
+                        "against the number of walks, one line per run; dashed: the paper's optimum.",
+    "fig6_com": "Fig. 6: CoM trajectory of the best gait, forward, lateral and height against time, and top view.",
+    "fig7_waveforms": "Fig. 7: gait functions over one cycle, commanded (servo targets) and measured (joint angles), "
+                      "both legs.",
+    "fig_contact": "Gait phases: when each foot touches the floor, and the floor's normal force on each foot.",
+    "fig_robustness": "Distance against robustness: every candidate's nominal Z_f (search setting) against the "
+                      "share of the walks it ran (nominal, then its batch's perturbations, up to K) in which the "
+                      "constraints hold (robust objective; racing stops a candidate early); and the best gait's "
+                      "walks under gaitopt verify's perturbations at the verify setting.",
+    "fig_cop": "Centre of pressure (sum of normal force times contact point over the sum of normal forces, from "
+               "MuJoCo's contacts), which is the ZMP on flat ground, against the support polygon of the feet on "
+               "the floor. The paper avoids ZMP design; this is what its kind of gait does to the ZMP.",
+}
 
 #: The page's style sheet (assets/report.css).
 _CSS = (files(__package__) / "assets" / "report.css").read_text(encoding="utf-8")
@@ -167,6 +184,48 @@ def _design_table(x: np.ndarray, bounds: np.ndarray, space) -> str:
     return "".join(out)
 
 
+def _verify_html(path: Path, gait: str | None = None) -> str:
+    """The verification's table from a verify.json (empty when there is none, or it is of another gait)."""
+    if not path.is_file():
+        return ""
+    try:
+        v = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return ""
+    if gait is not None and v.get("gait") != gait:
+        return ""
+    rows = [("verification: feasible rate under perturbations", _num(v.get("feasible_rate"), 2)),
+            ("verified under", str(v.get("settings", "-"))),
+            ("dt/2 within tolerance", str(v.get("dt_half_within_tolerance", "-"))),
+            (f"other contact model ({v.get('other_contact_model', '-')}) within tolerance",
+             str(v.get("contact_model_within_tolerance", "-"))),
+            ("largest lateral push survived, N*s", _num(v.get("push_impulse_survived_ns"), 2)),
+            ("verdict", v.get("verdict", "-"))]
+    rows += [(f"one factor at a time: {k}, feasible rate", _num(r, 2)) for k, r in v.get("by_factor", {}).items()]
+    rows += [(f"one factor at a time: {k}", f"skipped: {why}") for k, why in (v.get("skipped_factors") or {}).items()]
+    return _kv_table(rows, "verify")
+
+
+def _video_html(video_info, hint: str) -> str:
+    if video_info is None:
+        return f"<p class=sub>No video was rendered (see the note above, or make one with <code>{_e(hint)}</code>).</p>"
+    return (f"<video id=\"walk-video\" controls autoplay muted loop playsinline width=\"{video_info.width}\" "
+            f"height=\"{video_info.height}\" src=\"{_data_uri(Path(video_info.path), 'video/mp4')}\"></video>"
+            f"<p class=sub>{video_info.frames} frames, {video_info.fps:g} fps (real time), "
+            f"{video_info.width}x{video_info.height} px, MuJoCo offscreen renderer ({_e(video_info.backend)}); "
+            f"file {VIDEO} beside this page.</p>")
+
+
+def _figures_html(figure_paths: dict) -> str:
+    parts = ["<h2>Figures</h2>"]
+    for name, paths in figure_paths.items():
+        w, h = figs.FIGURE_PX[name]
+        parts.append(f"<figure id=\"{name}\"><img alt=\"{_e(CAPTIONS[name])}\" width=\"{w}\" height=\"{h}\" "
+                     f"src=\"{_data_uri(paths['png'], 'image/png')}\"><figcaption>{_e(CAPTIONS[name])} "
+                     f"Files: {_e(paths['png'].name)}, {_e(paths['svg'].name)}.</figcaption></figure>")
+    return "".join(parts)
+
+
 def _kv_table(pairs, table_id: str) -> str:
     rows = "".join(f"<tr><td class=l>{_e(k)}</td><td class=l>{_e(v)}</td></tr>" for k, v in pairs)
     return f"<table id=\"{table_id}\">{rows}</table>"
@@ -267,60 +326,17 @@ def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay
     parts.append(_results_table(metrics, row.objective, row.feasible))
     parts.append("<p class=sub>The paper simulated the KHR-3HV in Adams and reports X_f, Z_f, R_f of its optimum "
                  "(section 4); gaitopt's numbers are the re-simulated best stored design.</p></div><div>")
-    verify = run.directory / "verify.json"
-    if verify.is_file():
-        try:
-            v = json.loads(verify.read_text())
-            rows = [("verification: feasible rate under perturbations", _num(v.get("feasible_rate"), 2)),
-                    ("verified under", str(v.get("settings", "-"))),
-                    ("dt/2 within tolerance", str(v.get("dt_half_within_tolerance", "-"))),
-                    (f"other contact model ({v.get('other_contact_model', '-')}) within tolerance",
-                     str(v.get("contact_model_within_tolerance", "-"))),
-                    ("largest lateral push survived, N*s", _num(v.get("push_impulse_survived_ns"), 2)),
-                    ("verdict", v.get("verdict", "-"))]
-            rows += [(f"one factor at a time: {k}, feasible rate", _num(r, 2)) for k, r in v.get("by_factor", {}).items()]
-            parts.append(_kv_table(rows, "verify"))
-        except (OSError, ValueError):
-            pass
+    parts.append(_verify_html(run.directory / "verify.json"))
     parts.append("</div></div>")
     parts.append("<h2>Runs</h2>" + _runs_table(runset, root))
 
-    parts.append("<h2>Video of the walk</h2>")
-    if video_info is not None:
-        parts.append(f"<video id=\"walk-video\" controls autoplay muted loop playsinline width=\"{video_info.width}\" "
-                     f"height=\"{video_info.height}\" src=\"{_data_uri(Path(video_info.path), 'video/mp4')}\"></video>"
-                     f"<p class=sub>{video_info.frames} frames, {video_info.fps:g} fps (real time), "
-                     f"{video_info.width}x{video_info.height} px, MuJoCo offscreen renderer ({_e(video_info.backend)}); "
-                     f"file {VIDEO} beside this page.</p>")
-    else:
-        parts.append("<p class=sub>No video was rendered (see the note above, or make one with "
-                     "<code>gaitopt video RUN_DIR -o walk.mp4</code>).</p>")
+    parts.append("<h2>Video of the walk</h2>" + _video_html(video_info, "gaitopt video RUN_DIR -o walk.mp4"))
 
     parts.append("<h2>Interactive 3-D replay</h2>" + REPLAY_HTML)
     parts.append(f"<p class=sub>{len(replay['poses'])} frames every {replay['dt']:g} s of the same walk, drawn in "
                  "this page (no network, no plug-in).</p>")
 
-    captions = {
-        "fig5_convergence": "Fig. 5: convergence. Best feasible objective F and the forward distance of that design "
-                            "against the number of walks, one line per run; dashed: the paper's optimum.",
-        "fig6_com": "Fig. 6: CoM trajectory of the best gait, forward, lateral and height against time, and top view.",
-        "fig7_waveforms": "Fig. 7: gait functions over one cycle, commanded (servo targets) and measured (joint angles), "
-                          "both legs.",
-        "fig_contact": "Gait phases: when each foot touches the floor, and the floor's normal force on each foot.",
-        "fig_robustness": "Distance against robustness: every candidate's nominal Z_f (search setting) against the "
-                          "share of the walks it ran (nominal, then its batch's perturbations, up to K) in which the "
-                          "constraints hold (robust objective; racing stops a candidate early); and the best gait's "
-                          "walks under gaitopt verify's perturbations at the verify setting.",
-        "fig_cop": "Centre of pressure (sum of normal force times contact point over the sum of normal forces, from "
-                   "MuJoCo's contacts), which is the ZMP on flat ground, against the support polygon of the feet on "
-                   "the floor. The paper avoids ZMP design; this is what its kind of gait does to the ZMP.",
-    }
-    parts.append("<h2>Figures</h2>")
-    for name, paths in figure_paths.items():
-        w, h = figs.FIGURE_PX[name]
-        parts.append(f"<figure id=\"{name}\"><img alt=\"{_e(captions[name])}\" width=\"{w}\" height=\"{h}\" "
-                     f"src=\"{_data_uri(paths['png'], 'image/png')}\"><figcaption>{_e(captions[name])} "
-                     f"Files: {_e(paths['png'].name)}, {_e(paths['svg'].name)}.</figcaption></figure>")
+    parts.append(_figures_html(figure_paths))
 
     parts.append("<h2>Design vector (Eq. 10), deg</h2>")
     space = stored_config(cfg).gait
@@ -356,3 +372,87 @@ def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay
     parts.append(f"<script>{REPLAY_JS}</script>")
     parts.append("</main></body></html>\n")
     return "".join(parts)
+
+
+def write_gait_report(problem, x, source: str, out_dir: str | Path, verify_json: str | Path | None = None,
+                      video: bool = True, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT,
+                      fps: float = DEFAULT_FPS, view: str = DEFAULT_VIEW,
+                      video_duration_s: float | None = None) -> Path:
+    """The same page for one gait without a run (`gaitopt report --frames FILE | --params FILE`):
+    OUT_DIR/index.html with the walk's table, its verification (`verify_json`, when it is of this
+    gait), video, 3-D replay, the walk's figures and the gait itself, titled with `source`; returns its path.
+    """
+    started = time.perf_counter()
+    check_video_options(width, height, fps, video_duration_s, view)
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"out: cannot create '{out}': {exc.strerror}") from None
+    timings: dict = {}
+    tick = time.perf_counter()
+    x = np.asarray(x, dtype=float)
+    rec = problem.simulator().walk(x)
+    scored = problem.single_walk().score(walk_metrics(rec))
+    timings["simulation (one walk, every step recorded), s"] = time.perf_counter() - tick
+    warnings = []
+    tick = time.perf_counter()
+    figure_paths = figs.write_figures(None, rec, out)
+    timings[f"figures ({len(figure_paths)}, PNG and SVG), s"] = time.perf_counter() - tick
+    video_info = None
+    if video:
+        tick = time.perf_counter()
+        try:
+            video_info = write_video(rec, out / VIDEO, width, height, fps, video_duration_s, view)
+        except RuntimeError as exc:
+            warnings.append(f"No video: {exc}")
+            print(f"gaitopt report: warning: {exc}", file=sys.stderr)
+        timings["video, whole job (child process), s"] = time.perf_counter() - tick
+    replay = replay_data(rec)
+    import mujoco
+
+    space = problem.space  # a GaitSpace, or joint frames (gait.frames) with no design variables
+    title = f"gaitopt report: {source}"
+    parts = [f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">"
+             f"<meta name=\"viewport\" content=\"width=device-width,initial-scale=1\">"
+             f"<title>{_e(title)}</title><style>{_CSS}</style></head><body><main>",
+             f"<h1>{_e(title)}</h1>",
+             f"<p class=sub>KHR-3HV, {_e(problem.foot)} foot; {_e(space.describe() if space.dim == 0 else 'a design')} "
+             f"walked once at {_e(problem.describe())}. gaitopt {_e(__version__)}, MuJoCo {_e(mujoco.__version__)}; "
+             f"page written {_e(_utc(time.time()))}.</p>"]
+    parts += [f"<div class=warn>{_e(w)}</div>" for w in warnings]
+    parts.append("<h2>Result beside the paper's</h2><div class=grid><div>")
+    parts.append(_results_table(scored, scored["objective"], scored["feasible"]))
+    parts.append("<p class=sub>The paper simulated the KHR-3HV in Adams and reports X_f, Z_f, R_f of its optimum "
+                 "(section 4); feasible here is the default problem's (walking required).</p></div><div>")
+    if verify_json is not None:
+        parts.append(_verify_html(Path(verify_json), gait=space.describe()))
+    parts.append("</div></div>")
+    parts.append("<h2>Video of the walk</h2>" + _video_html(video_info, "gaitopt video --frames FILE -o walk.mp4"))
+    parts.append("<h2>Interactive 3-D replay</h2>" + REPLAY_HTML)
+    parts.append(f"<p class=sub>{len(replay['poses'])} frames every {replay['dt']:g} s of the same walk.</p>")
+    parts.append(_figures_html(figure_paths))
+    if space.dim == 0:  # joint frames (gait.frames)
+        parts.append("<h2>Joint frames</h2>" + _kv_table(
+            [("source", space.source), ("frames", f"{space.n_frames} every {space.frame_s * 1e3:g} ms"),
+             ("walk time of the frames, s", f"{space.start_s:.3f} - {space.end_s:.3f}"),
+             ("joints", ", ".join(space.joint_names)), ("gait cycle (CoM-sine metric), s", f"{space.cycle:g}"),
+             ("content digest", space.digest),
+             ("before and after the frames", "cubic step from and back to the home pose (gait.frames)")],
+            "frames"))
+    else:
+        parts.append("<h2>Design vector (Eq. 10), deg</h2>" + _design_table(x, problem.bounds, space))
+    parts.append("<h2>Settings</h2>" + _kv_table(sorted(asdict(problem.settings).items()), "settings-sim"))
+    timings["whole report, s"] = time.perf_counter() - started
+    parts.append("<h2>Timings</h2>" + _kv_table([("this walk, MuJoCo rollout, s", _num(rec.wall_s, 3))]
+                                                + [(k, _num(v, 3)) for k, v in timings.items()], "timings"))
+    parts.append(f"<script type=\"application/json\" id=\"replay-data\">{replay_json(replay)}</script>")
+    parts.append(f"<script>{REPLAY_JS}</script></main></body></html>\n")
+    (out / PAGE).write_text("".join(parts), encoding="utf-8")
+    facts = {"source": source, "gait": space.describe(), "foot": problem.foot, "x_deg": [float(v) for v in x],
+             "settings": problem.describe(), "feasible": scored["feasible"], "objective": scored["objective"],
+             "metrics": {k: v for k, v in scored.items() if isinstance(v, (int, float, str, bool))},
+             "figures": {k: {f: p.name for f, p in v.items()} for k, v in figure_paths.items()},
+             "video": video_info.as_dict() if video_info else None, "timings_s": timings, "warnings": warnings}
+    (out / "report.json").write_text(dumps(facts, indent=2) + "\n")
+    return out / PAGE

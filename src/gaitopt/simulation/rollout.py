@@ -30,6 +30,9 @@ commands applied.
 
 The batch's state rows carry the solver's warm start, so a chunked walk is bit-identical to an
 unchunked one, and a walk gives the same numbers alone or in a batch, on any thread count.
+A gait given as joint frames (gait.frames, `FrameGait`) is a space with an empty design vector: the
+same path walks it, and a perturbation's design noise (Eq. 1's coefficients) does not apply to it.
+
 Nothing raises for a bad walk: a non-finite design is a walk of 0 samples.
 """
 
@@ -133,19 +136,23 @@ class WalkSimulator:
             ctrl[:, self.index.leg_actuators] = np.radians(leg_deg)
         return ctrl
 
-    def controls(self, x: np.ndarray, servo_delay_s: float = 0.0) -> np.ndarray:
+    def controls(self, x: np.ndarray, servo_delay_s: float = 0.0, space=None) -> np.ndarray:
         """Servo commands for every physics step (n_steps, nu), rad; clipped to the joint ranges.
 
         A delay shifts the command time: the servo acts on what was sent `servo_delay_s` (plus the
         servo model's own `delay_s`) earlier. With a command period T (`SimSettings.command_period_s`),
-        the command of frame k = floor(t / T) is the gait's value at k T + T / 2, held for T s.
+        the command of frame k = floor(t / T) is the gait's value at k T + T / 2 (at k T for a
+        gait whose `command_sample` is "start": joint frames, gait.frames), held for T s.
+        `space`: the gait source of x, this simulator's own by default (a joint-frames gait walked
+        by a simulator of the paper's space, as zmp.commands does).
         """
+        space = space or self.space
         t = np.maximum(self.step_times() - servo_delay_s - self.params.servo.delay_s, 0.0)
         period = self.settings.command_period_s
         if period > 0.0:
-            t = (np.floor(t / period + 1e-9) + 0.5) * period
-        deg = self.space.joint_commands_deg(np.asarray(x, dtype=float), t, self.settings.join_s, self._actuator_names,
-                                            self._fixed_deg)
+            t = (np.floor(t / period + 1e-9) + (0.0 if space.command_sample == "start" else 0.5)) * period
+        deg = space.joint_commands_deg(np.asarray(x, dtype=float), t, self.settings.join_s, self._actuator_names,
+                                       self._fixed_deg)
         return self._clip(np.radians(deg))
 
     def _clip(self, ctrl: np.ndarray) -> np.ndarray:
@@ -164,7 +171,7 @@ class WalkSimulator:
         for i, (x, p) in enumerate(zip(xs, perturbations)):
             x = space.check(x)
             feet.append(None)
-            if p.design_noise_deg:  # the servo-angle error of the 16 coefficients of Eq. 10
+            if p.design_noise_deg and space.design_noise_applies:  # the servo-angle error of Eq. 10's 16 coefficients
                 x = x.copy()
                 x[: len(p.design_noise_deg)] += np.asarray(p.design_noise_deg)
             if not np.isfinite(x).all():

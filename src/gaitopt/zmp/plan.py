@@ -53,8 +53,6 @@ FRAME_S = 0.02
 START_S = 0.3
 #: Latest end of the plan when `steps` is 0 (as many steps as fit), s: the paper's last via point.
 WALK_END_S = 3.3
-#: Time to stand straight again after the plan, s; then the robot stands still until 4.8 s.
-RISE_S = 0.3
 #: Latest end of the plan for an explicit `steps`, s (the rise still ends 0.9 s before 4.8 s).
 LATEST_END_S = 3.6
 #: Double support at the walk's start and end, s (the CoM moves over the first support).
