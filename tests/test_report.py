@@ -7,6 +7,7 @@ CMA-ES, 6 walks each) in a narrow box around the default gait, so most designs a
 from __future__ import annotations
 
 import base64
+import dataclasses
 import fcntl
 import io
 import json
@@ -35,9 +36,11 @@ from gaitopt.report import figures
 from gaitopt.report.html import write_report
 from gaitopt.config import stored_config
 from gaitopt.report.runs import find_runs
-from gaitopt.simulation import walk_metrics
+from gaitopt import verify
+from gaitopt.simulation import WalkSimulator, walk_metrics
 from gaitopt.simulation.metrics import support_margins_mm
 from gaitopt.report.video import frame_count, write_video
+from gaitopt.storage.walk_file import RECORDS, write_walk
 
 BUDGET = 6
 REPORT_SIZE = (320, 240)
@@ -169,6 +172,22 @@ def test_video_command_writes_a_gif(tmp_path, capsys):
     assert len(frames) == frame_count(0.4, 25) == 10 and frames[0].shape[:2] == (48, 64)
 
 
+def test_video_calls_its_progress_callback_with_the_frame_counts(recording, tmp_path):
+    calls = []
+    info = write_video(recording, tmp_path / "walk.mp4", 32, 24, fps=10, duration_s=0.3,
+                       progress=lambda done, total: calls.append((done, total)))
+    assert info.frames == 3 and calls == [(1, 3), (2, 3), (3, 3)]
+
+
+def test_video_command_shows_a_frames_bar_when_asked(tmp_path, capsys):
+    out = tmp_path / "walk.gif"
+    assert main(["video", "--duration", "0.2", "--size", "32x24", "-o", str(out)]) == 0
+    assert "frame" not in capsys.readouterr().err  # stderr is not a terminal here: no bar unless asked
+    assert main(["video", "--progress", "--duration", "0.2", "--size", "32x24", "-o", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "video" in err and "5/5" in err and "frame" in err
+
+
 @pytest.mark.parametrize("argv, field", [
     (["video", "--size", "640by480"], "size:"),
     (["video", "--size", "641x480"], "width:"),
@@ -185,6 +204,83 @@ def test_bad_input_is_one_line_and_status_2(argv, field, capsys):
 def test_video_refuses_both_a_run_and_a_params_file(runs_dir, capsys):
     assert main(["video", str(runs_dir / "random"), "--params", str(runs_dir / "random" / "best.json")]) == 2
     assert "not both" in capsys.readouterr().err
+
+
+# ---- the report draws verify's nominal walk ----------------------------------------------------------
+
+@pytest.fixture
+def runs_copy(runs_dir, tmp_path):
+    """A copy of the stored runs without their report, so that what a test writes there stays there."""
+    root = tmp_path / "runs"
+    shutil.copytree(runs_dir, root, ignore=shutil.ignore_patterns("report"))
+    return root
+
+
+def count_walks(monkeypatch) -> list:
+    """Walks simulated from now on: WalkSimulator.run (the one path every walk takes) counted, a number per call."""
+    walks = []
+    run = WalkSimulator.run
+
+    def counted(self, ctrls, *args, **kwargs):
+        walks.append(len(ctrls))
+        return run(self, ctrls, *args, **kwargs)
+
+    monkeypatch.setattr(WalkSimulator, "run", counted)
+    return walks
+
+
+def figure_bytes(report_page: Path) -> dict:
+    return {p.name: p.read_bytes() for p in sorted(report_page.parent.glob("*.png")) + sorted(
+        report_page.parent.glob("*.svg"))}
+
+
+def test_report_draws_verify_nominal_walk_and_walks_nothing(runs_copy, monkeypatch, capsys):
+    run, row = find_runs(runs_copy).best()
+    problem = stored_config(run.config).problem()
+    verify_json = run.directory / "verify.json"
+    monkeypatch.setattr(verify, "PUSH_FORCES_N", ())  # verify in 3 walks: nominal, dt/2, other contact model
+    walks = count_walks(monkeypatch)
+    assert main(["verify", str(run.directory), "--draws", "0", "--factor-draws", "0", "--json", "--progress"]) == 0
+    out = capsys.readouterr()
+    assert sum(walks) == 3 and len(out.out.strip().splitlines()) == 1 and json.loads(out.out)["draws"] == 0
+    assert "walk/s" not in out.err and "verify" not in out.err  # no bar with --json, --progress or not
+    kept = verify.nominal_walk_path(verify_json, row.x)
+    assert verify_json.is_file() and kept.is_file() and kept.name.startswith("verify.nominal-")
+
+    # The walk kept is the design's walk at the verify setting, to the last bit.
+    rec, _, why = verify.read_nominal_walk(verify_json, problem, row.x)
+    walked = problem.simulator().walk(row.x)
+    assert why == "" and all(np.array_equal(getattr(rec, k), getattr(walked, k)) for k in RECORDS + ("x",))
+
+    walks.clear()
+    page = write_report(runs_copy, video=False)
+    assert walks == []  # nothing walked
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "drawing verify's nominal walk" in err[0] and kept.name in err[0]
+    drawn, drawn_facts = figure_bytes(page), json.loads((page.parent / "report.json").read_text())
+
+    # A file of another design under this design's name is stale: not used, the design walked again.
+    other = np.asarray(row.x, dtype=float) + 0.01
+    write_walk(kept, dataclasses.replace(rec, x=other), verify.walk_identity(problem, other))
+    assert main(["report", str(runs_copy), "--no-video", "--progress"]) == 0
+    err = capsys.readouterr().err
+    assert sum(walks) == 2  # at the verify setting, and at the search setting against the database
+    lines = [line for line in err.splitlines() if "gaitopt report:" in line]
+    assert len(lines) == 1 and "walking the design again" in lines[0] and "stale (another design)" in lines[0]
+    assert "walk" in err.replace(lines[0], "")  # the walks bar (--progress: stderr is not a terminal here)
+    # The figures are the same either way, byte for byte, and so are the numbers.
+    assert figure_bytes(page) == drawn
+    facts = json.loads((page.parent / "report.json").read_text())
+    drop = ("wall_s",)
+    assert {k: v for k, v in facts["metrics"].items() if k not in drop} == \
+        {k: v for k, v in drawn_facts["metrics"].items() if k not in drop}
+
+    # Another problem or setting, or no file at all: not used either.
+    write_nominal = verify.write_nominal_walk(verify_json, problem, row.x, rec)
+    halved = problem.with_settings(problem.settings.halved())
+    assert verify.read_nominal_walk(verify_json, halved, row.x)[2] == "stale (another problem)"
+    write_nominal.unlink()
+    assert verify.read_nominal_walk(verify_json, problem, row.x)[2] == "missing"
 
 
 # ---- report in headless Chromium -----------------------------------------------------------------

@@ -18,11 +18,18 @@ act on the frames' commands.
 
 Tolerances (dt/2 and contact model): forward 5 mm, lateral 5 mm, yaw 1 deg. A gait is "robust"
 when both checks hold and at least 80 % of the joint draws are feasible; else "fragile".
+
+The nominal walk (the design at the verify setting, unperturbed) is the walk the report draws:
+`verification` returns its trajectory beside the report, and `write_nominal_walk` keeps it next
+to verify.json (VERIFY.nominal-HASH.npz, storage.walk_file) with its identity (`walk_identity`:
+design, problem and setting, code and MuJoCo versions), so that `read_nominal_walk` gives it back
+only to the same design, problem and setting.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict
+from pathlib import Path
 
 import numpy as np
 
@@ -30,6 +37,10 @@ from .executors.cores import available_cores
 from .problem.problem import GaitProblem, com_height_min_mm
 from .problem.ranking import rank_key, ranked
 from .simulation.perturbations import FACTORS, Perturbation, PerturbationRanges, draw_perturbations, only_factor
+from .simulation.trajectory import Trajectory
+from .storage.rundb import design_hash
+from .storage.walk_file import read_walk, write_walk
+from .version import __version__
 
 #: A gait is robust when at least this fraction of perturbed walks is feasible.
 ROBUST_RATE = 0.8
@@ -124,6 +135,12 @@ def verify_design(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, f
     constraints; each walk is scored as a single walk of the paper's problem with those constraints.
     `progress(done, total)`, if given, is called as the walks finish (counted in walks).
     """
+    return verification(problem, x, draws, seed, factor_draws, progress)[0]
+
+
+def verification(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, factor_draws: int = 10,
+                 progress=None) -> tuple[dict, Trajectory]:
+    """(verify_design's report, the trajectory of its nominal walk): the same walks, the nominal one kept."""
     problem = problem.single_walk()
     settings = problem.settings
     x = np.asarray(x, dtype=float)
@@ -137,7 +154,8 @@ def verify_design(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, f
         if progress is not None:
             progress(min(done, total), total)
 
-    nominal = problem.evaluate(x)
+    nominal_walk = problem.simulator().walk(x)  # problem.evaluate's walk, its trajectory kept
+    nominal = {**problem.score_walks([nominal_walk])[0], "n_walks": 1, "status": "ok"}
     half = problem.with_settings(settings.halved()).evaluate(x)
     other_settings = settings.other_contact_model()
     other = problem.with_settings(other_settings).evaluate(x)
@@ -179,7 +197,41 @@ def verify_design(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, f
     for key in SPREAD_KEYS:
         report[key] = _spread([r[key] for r in runs])
     report["perturbed"] = [scalars(r) for r in runs]
-    return report
+    return report, nominal_walk
+
+
+def walk_identity(problem: GaitProblem, x) -> dict:
+    """What makes a nominal walk the walk of (problem, x): the design's hash, the single-walk problem's key
+    (foot, physics setting, servo model, design space, constraints), the gaitopt and MuJoCo versions."""
+    import mujoco
+
+    return {"design": design_hash(np.asarray(x, dtype=float)), "problem": problem.single_walk().key(),
+            "gaitopt version": __version__, "MuJoCo version": mujoco.__version__}
+
+
+def nominal_walk_path(verify_json: str | Path, x) -> Path:
+    """Where the nominal walk of design x is kept beside a verify report: VERIFY.nominal-HASH.npz, HASH the
+    first 12 hex digits of the design's hash (storage.rundb.design_hash)."""
+    path = Path(verify_json)
+    return path.with_name(f"{path.stem}.nominal-{design_hash(np.asarray(x, dtype=float))[:12]}.npz")
+
+
+def write_nominal_walk(verify_json: str | Path, problem: GaitProblem, x, walk: Trajectory) -> Path:
+    """Keep verify's nominal walk of x beside `verify_json` (storage.walk_file), removing the nominal walks of
+    other designs kept there before; returns its path."""
+    path = nominal_walk_path(verify_json, x)
+    for old in path.parent.glob(f"{Path(verify_json).stem}.nominal-*.npz"):
+        if old != path:
+            old.unlink(missing_ok=True)
+    return write_walk(path, walk, walk_identity(problem, x))
+
+
+def read_nominal_walk(verify_json: str | Path, problem: GaitProblem, x):
+    """(Trajectory, path, "") of verify's nominal walk of x kept beside `verify_json` when it is the walk of this
+    problem (foot, setting, servo model, space) and design; else (None, path, why): missing, unreadable or stale."""
+    path = nominal_walk_path(verify_json, x)
+    walk, why = read_walk(path, walk_identity(problem, x), x, problem.simulator())
+    return walk, path, why
 
 
 def choose_result(judged, evaluations, top: int, draws: int, nthread: int = 1, cached: dict | None = None) -> dict:

@@ -10,8 +10,9 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
-from .common import (FEET, add_gait_arguments, check_out_dir, foot_line, foot_summary, frames_verify_path, load_gait,
-                     parse_number, print_json, servo_overrides, write_json)
+from .common import (FEET, add_gait_arguments, add_progress_argument, check_out_dir, foot_line, foot_summary,
+                     frames_verify_path, load_gait, parse_number, print_json, progress_bar, servo_overrides,
+                     shows_progress, write_json)
 from ..optimizers.minimize import METHODS
 from ..problem.ranking import total_walks
 
@@ -60,6 +61,7 @@ def register(sub) -> None:
     p.add_argument("--factor-draws", type=str, default="10",
                    help="draws of each one-factor check (at most --draws; default 10)")
     p.add_argument("--json", action="store_true", help="one JSON object")
+    add_progress_argument(p)
     p.set_defaults(func=cmd_verify)
 
 
@@ -242,18 +244,20 @@ def _after_run(args, config, problem, out: Path, x, feasible: bool) -> dict:
 
     extra: dict = {}
     try:
-        from ..verify import verify_design
+        from ..verify import verification, write_nominal_walk
     except ImportError:
-        verify_design = None
-    if verify_design is not None and not args.no_verify:  # an infeasible result is verified too: the user sees why
+        verification = None
+    show = shows_progress(args)
+    if verification is not None and not args.no_verify:  # an infeasible result is verified too: the user sees why
         path = out / "verify.json"
         v = json.loads(path.read_text()) if path.exists() else {}
         same = (v.get("x") == [float(a) for a in x] and v.get("draws") == config.verify.draws
                 and v.get("seed") == config.verify.seed and v.get("settings") == problem.describe())
         if not same:
-            v = verify_design(problem, x, draws=config.verify.draws, seed=config.verify.seed,
-                              progress=None if args.json else _walks_bar("verify"))
+            v, walk = verification(problem, x, draws=config.verify.draws, seed=config.verify.seed,
+                                   progress=progress_bar("verify", "walk", show))
             write_json(path, v)
+            write_nominal_walk(path, problem, x, walk)  # the walk the report draws
         extra["feasible_rate"] = v["feasible_rate"]
         extra["verified_forward_median_mm"] = v["forward_mm"]["median"]
         extra["verified_slip_median_mm"] = v["slip_mm"]["median"]
@@ -269,26 +273,12 @@ def _after_run(args, config, problem, out: Path, x, feasible: bool) -> dict:
         done = json.loads(facts.read_text()) if facts.exists() else {}
         fresh = (done.get("x_deg") == [float(a) for a in x] and (out / REPORT_DIR / PAGE).exists()
                  and (out / "verify.json").exists() and facts.stat().st_mtime >= (out / "verify.json").stat().st_mtime)
-        extra["report"] = str(out / REPORT_DIR / PAGE) if fresh else str(write_report(out))
+        if fresh:
+            extra["report"] = str(out / REPORT_DIR / PAGE)
+        else:
+            extra["report"] = str(write_report(out, walks_progress=progress_bar("report", "walk", show),
+                                               frames_progress=progress_bar("video", "frame", show)))
     return extra
-
-
-def _walks_bar(label: str):
-    """A tqdm bar counted in walks, as a progress callback(done, total)."""
-    from tqdm import tqdm
-
-    bar = None
-
-    def update(done: int, total: int) -> None:
-        nonlocal bar
-        if bar is None:
-            bar = tqdm(total=total, unit="walk", desc=label, file=sys.stderr, dynamic_ncols=True)
-        bar.n = done
-        bar.refresh()
-        if done >= total:
-            bar.close()
-
-    return update
 
 
 class _progress_bar:
@@ -311,21 +301,25 @@ class _progress_bar:
 
 def cmd_verify(args) -> int:
     """`gaitopt verify`: dt/2, the other contact model, perturbations one factor at a time and together, pushes."""
-    from ..verify import verify_design
+    from ..verify import verification, write_nominal_walk
 
     draws = parse_number("draws", args.draws, int, 0, 10000)
     seed = parse_number("seed", args.seed, int, 0, 2**32 - 1)
     factor_draws = parse_number("factor-draws", args.factor_draws, int, 0, 10000)
     x, problem, source = load_gait(args, allow_default=False)
-    report = verify_design(problem, x, draws=draws, seed=seed, factor_draws=factor_draws,
-                           progress=None if args.json else _walks_bar("verify"))
+    report, walk = verification(problem, x, draws=draws, seed=seed, factor_draws=factor_draws,
+                                progress=progress_bar("verify", "walk", shows_progress(args)))
     foot = foot_summary(problem, x)
     if foot:
         report["foot_params"] = foot
+    path = None
     if args.run_dir:
-        write_json(Path(args.run_dir) / "verify.json", report)
+        path = Path(args.run_dir) / "verify.json"
     elif args.frames:  # beside the frames, where `gaitopt report --frames` finds it
-        write_json(frames_verify_path(args.frames), report)
+        path = frames_verify_path(args.frames)
+    if path is not None:
+        write_json(path, report)
+        write_nominal_walk(path, problem, x, walk)  # beside it: the walk the report draws
     if args.json:
         print_json({k: v for k, v in report.items() if k != "perturbed"})
         return 0

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 from pathlib import Path
 
 from ..errors import InputError
@@ -26,6 +27,41 @@ def print_json(obj: dict) -> None:
 def write_json(path: Path, obj: dict) -> None:
     """A JSON file, indented (NaN becomes null)."""
     Path(path).write_text(dumps(obj, indent=2) + "\n")
+
+
+def add_progress_argument(p) -> None:
+    """--progress: the progress bar on stderr even when stderr is not a terminal."""
+    p.add_argument("--progress", action="store_true",
+                   help="show the progress bar on stderr even when it is not a terminal (never with --json)")
+
+
+def shows_progress(args) -> bool:
+    """Whether a command shows its progress bar: never with --json (stdout is then one JSON object, and
+    the bar would be noise beside it); else when stderr is a terminal or --progress asks for it."""
+    if getattr(args, "json", False):
+        return False
+    return bool(getattr(args, "progress", False)) or sys.stderr.isatty()
+
+
+def progress_bar(label: str, unit: str = "walk", show: bool = True):
+    """A tqdm bar on stderr counted in `unit` (walk, frame), as a progress callback(done, total); None when
+    not shown. The bar starts at the first call and closes when done reaches total."""
+    if not show:
+        return None
+    from tqdm import tqdm
+
+    bar = None
+
+    def update(done: int, total: int) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = tqdm(total=total, unit=unit, desc=label, file=sys.stderr, dynamic_ncols=True)
+        bar.n = done
+        bar.refresh()
+        if done >= total:
+            bar.close()
+
+    return update
 
 
 def parse_number(name: str, text: str | None, kind=int, low: float | None = None, high: float | None = None,

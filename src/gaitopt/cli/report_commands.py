@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import FEET, add_frames_argument, add_gait_arguments, frames_verify_path, load_gait, parse_number
+from .common import (FEET, add_frames_argument, add_gait_arguments, add_progress_argument, frames_verify_path,
+                     load_gait, parse_number, progress_bar, shows_progress)
 
 
 def register(sub) -> None:
@@ -31,6 +32,7 @@ def register(sub) -> None:
     p.add_argument("--size", default=size, metavar="WxH", help=f"video frame size, px (default {size})")
     p.add_argument("--fps", default=str(DEFAULT_FPS), help=f"video frames per second (default {DEFAULT_FPS})")
     p.add_argument("--view", choices=tuple(VIEWS), default=DEFAULT_VIEW, help="camera of the video")
+    add_progress_argument(p)
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("video", help="render the walk offscreen into an MP4 (or GIF)")
@@ -41,6 +43,7 @@ def register(sub) -> None:
     p.add_argument("--fps", default=None, help=f"frames per second (default {DEFAULT_FPS}; 25 for a GIF)")
     p.add_argument("--duration", default=None, metavar="SECONDS", help="render only the first SECONDS of the walk")
     p.add_argument("--view", choices=tuple(VIEWS), default=DEFAULT_VIEW, help="camera preset, tracking the robot")
+    add_progress_argument(p)
     p.set_defaults(func=cmd_video)
 
     p = sub.add_parser("view", help="replay the walk in MuJoCo's interactive viewer (needs a display)")
@@ -83,6 +86,9 @@ def cmd_report(args) -> int:
 
     width, height = _size(args.size)
     fps = _number("fps", args.fps, 1, 120)
+    show = shows_progress(args)
+    bars = {"walks_progress": progress_bar("report", "walk", show),
+            "frames_progress": progress_bar("video", "frame", show)}
     if args.frames or args.params:  # one gait, no run: the same page, titled with its source
         from ..report.html import REPORT_DIR, write_gait_report
 
@@ -91,14 +97,15 @@ def cmd_report(args) -> int:
         out = Path(args.out) if args.out else named.parent / REPORT_DIR
         verify = frames_verify_path(args.frames) if args.frames else None
         path = write_gait_report(problem, x, source, out, verify_json=verify, video=not args.no_video, width=width,
-                                 height=height, fps=fps, view=args.view)
+                                 height=height, fps=fps, view=args.view, **bars)
         print(path)
         return 0
     if not args.run_dir:
         raise InputError("source: give RUN_DIR, --params FILE or --frames FILE")
     if args.out:
         raise InputError("out: a run's report goes to RUN_DIR/report; -o is for --params or --frames")
-    path = write_report(args.run_dir, video=not args.no_video, width=width, height=height, fps=fps, view=args.view)
+    path = write_report(args.run_dir, video=not args.no_video, width=width, height=height, fps=fps, view=args.view,
+                        **bars)
     print(path)
     return 0
 
@@ -120,7 +127,8 @@ def cmd_video(args) -> int:
         raise InputError(f"output: folder '{out.parent}' does not exist")
     rec, source = _design(args)
     try:
-        info = write_video(rec, out, width, height, fps, duration, args.view)
+        info = write_video(rec, out, width, height, fps, duration, args.view,
+                           progress=progress_bar("video", "frame", shows_progress(args)))
     except RuntimeError as exc:
         raise InputError(f"{exc}; the setup of `make test` installs the EGL and OSMesa libraries") from None
     print(f"wrote {info.path}: {info.frames} frames, {info.width}x{info.height} px, {info.fps:g} fps, "

@@ -6,6 +6,9 @@ without the second or two that importing the whole package costs. The model come
 
 Frame k shows the state at t = k / fps (nearest physics step): the video runs in real time and has
 floor(duration * fps) frames (at least one). MP4 is H.264 (yuv420p); a .gif path gives a GIF.
+
+A job with "progress": true makes the child print `PROGRESS_PREFIX done total` on stdout after each
+frame (counted in frames); its last line is the VideoInfo JSON.
 """
 
 from __future__ import annotations
@@ -37,6 +40,8 @@ FOLLOW_WINDOW_S = 1.2
 ROBOT_GROUP = 2
 #: Exit status of the child process when no OpenGL context can be made.
 NO_GL_STATUS = 3
+#: First word of the child's progress lines on stdout: "frames done total".
+PROGRESS_PREFIX = "frames"
 
 
 @dataclass
@@ -150,8 +155,10 @@ def render_frames(motion: Motion, model_xml: str, width: int = DEFAULT_WIDTH, he
 
 def write_video_here(motion: Motion, model_xml: str, path: str | Path, width: int = DEFAULT_WIDTH,
                      height: int = DEFAULT_HEIGHT, fps: float = DEFAULT_FPS, duration_s: float | None = None,
-                     view: str = DEFAULT_VIEW, show_robot: bool = True, backend: str = "") -> VideoInfo:
-    """Render a Motion into an MP4 (H.264) or, for a .gif path, a GIF, in this process."""
+                     view: str = DEFAULT_VIEW, show_robot: bool = True, backend: str = "",
+                     progress=None) -> VideoInfo:
+    """Render a Motion into an MP4 (H.264) or, for a .gif path, a GIF, in this process.
+    `progress(done, total)`, if given, is called after each frame (counted in frames)."""
     import imageio.v2 as imageio
 
     path = Path(path)
@@ -165,12 +172,15 @@ def write_video_here(motion: Motion, model_xml: str, path: str | Path, width: in
                                     pixelformat="yuv420p", macro_block_size=2,
                                     output_params=["-movflags", "+faststart"])
     frames, render_s = 0, 0.0
+    total = frame_count(duration, fps)
     try:
         tick = time.perf_counter()
         for image in render_frames(motion, model_xml, width, height, fps, duration, view, show_robot):
             render_s += time.perf_counter() - tick
             writer.append_data(image)
             frames += 1
+            if progress is not None:
+                progress(frames, total)
             tick = time.perf_counter()
     finally:
         writer.close()
@@ -192,8 +202,12 @@ def main() -> int:
         print(f"no OpenGL context with MUJOCO_GL={backend}: {exc.__class__.__name__}: {exc}".replace("\n", " "),
               file=sys.stderr)
         return NO_GL_STATUS
+    def progress(done: int, total: int) -> None:
+        print(f"{PROGRESS_PREFIX} {done} {total}", flush=True)
+
     info = write_video_here(Motion.load(job["motion"]), Path(job["model"]).read_text(), job["path"], job["width"],
-                            job["height"], job["fps"], job["duration_s"], job["view"], job["show_robot"], backend)
+                            job["height"], job["fps"], job["duration_s"], job["view"], job["show_robot"], backend,
+                            progress if job.get("progress") else None)
     print(json.dumps(asdict(info)))
     return 0
 

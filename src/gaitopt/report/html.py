@@ -28,6 +28,7 @@ from ..config import design_bounds, stored_config
 from ..problem.problem import COM_DROP_LIMIT_MM
 from ..robot.foot_design import describe_foot
 from ..simulation import walk_metrics
+from ..verify import read_nominal_walk
 from . import figures as figs
 from .replay import REPLAY_HTML, REPLAY_JS, replay_data, replay_json
 from .runs import find_runs
@@ -231,12 +232,30 @@ def _kv_table(pairs, table_id: str) -> str:
     return f"<table id=\"{table_id}\">{rows}</table>"
 
 
+def _say(line: str) -> None:
+    print(f"gaitopt report: {line}", file=sys.stderr)
+
+
+def _kept_walk(verify_json: Path, problem, x):
+    """(verify's nominal walk of x under `problem`, or None, and one line saying which and why)."""
+    rec, path, why = read_nominal_walk(verify_json, problem, x)
+    if rec is not None:
+        return rec, f"drawing verify's nominal walk from {path} (nothing walked again)"
+    return None, f"walking the design again: verify's nominal walk {path} is {why}"
+
+
 def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT,
-                 fps: float = DEFAULT_FPS, view: str = DEFAULT_VIEW, video_duration_s: float | None = None) -> Path:
+                 fps: float = DEFAULT_FPS, view: str = DEFAULT_VIEW, video_duration_s: float | None = None,
+                 walks_progress=None, frames_progress=None) -> Path:
     """Write RUN_DIR/report/index.html (and the figures, video and report.json beside it); returns its path.
 
-    Reads the run database(s) only; the best stored design is re-simulated once (deterministic)
-    for the trajectories, and rendered (width x height px, fps frames/s) unless video is False.
+    Reads the run database(s); the best design's walk at the verify setting is verify's nominal walk,
+    kept beside the best run's verify.json (verify.write_nominal_walk), when it is the walk of this
+    design, problem and setting. Otherwise the design is walked again (deterministic) at the verify
+    setting, and at the search setting to check it against the database. One line on stderr says
+    which. The walk is rendered (width x height px, fps frames/s) unless video is False.
+    `walks_progress(done, total)` is called as the walks finish (none when nothing is walked),
+    `frames_progress(done, total)` as the video's frames are rendered.
     """
     started = time.perf_counter()
     check_video_options(width, height, fps, video_duration_s, view)
@@ -253,16 +272,26 @@ def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_W
     timings: dict = {}
     config = stored_config(run.config)
     problem = config.problem()  # the run's own robot (foot, servo model, space) at the verify setting
-    tick = time.perf_counter()
-    rec = problem.simulator().walk(row.x)
-    timings["re-simulation at the verify setting (one walk, every step recorded), s"] = time.perf_counter() - tick
     warnings = []
+    tick = time.perf_counter()
+    rec, walk_source = _kept_walk(run.directory / "verify.json", problem, row.x)
+    _say(walk_source)
+    if rec is not None:
+        timings["verify's nominal walk, read back (every step recorded), s"] = time.perf_counter() - tick
+    else:
+        rec = problem.simulator().walk(row.x)
+        if walks_progress is not None:
+            walks_progress(1, 2)
+        timings["re-simulation at the verify setting (one walk, every step recorded), s"] = time.perf_counter() - tick
+        searched = walk_metrics(config.problem("search").simulator().walk(row.x))  # as the database holds it
+        if walks_progress is not None:
+            walks_progress(2, 2)
+        stored_forward = row.metrics.get("forward_mm")
+        if stored_forward is not None and abs(searched["forward_mm"] - stored_forward) > 1e-6:
+            warnings.append(f"The design walked again at the search setting goes {searched['forward_mm']:.3f} mm, the "
+                            f"database says {stored_forward:.3f} mm: the code, the settings or MuJoCo changed since "
+                            "the run.")
     replayed = walk_metrics(rec)
-    searched = walk_metrics(config.problem("search").simulator().walk(row.x))  # as the database holds it
-    stored_forward = row.metrics.get("forward_mm")
-    if stored_forward is not None and abs(searched["forward_mm"] - stored_forward) > 1e-6:
-        warnings.append(f"The design walked again at the search setting goes {searched['forward_mm']:.3f} mm, the "
-                        f"database says {stored_forward:.3f} mm: the code, the settings or MuJoCo changed since the run.")
     if not row.feasible:
         warnings.append("No feasible design in this run yet: the report shows the design with the smallest "
                         "penalized objective.")
@@ -276,7 +305,8 @@ def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_W
     if video:
         tick = time.perf_counter()
         try:
-            video_info = write_video(rec, video_path, width, height, fps, video_duration_s, view)
+            video_info = write_video(rec, video_path, width, height, fps, video_duration_s, view,
+                                     progress=frames_progress)
         except RuntimeError as exc:  # no OpenGL at all: the rest of the report still stands
             warnings.append(f"No video: {exc}")
             print(f"gaitopt report: warning: {exc}", file=sys.stderr)
@@ -290,7 +320,8 @@ def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_W
 
     metrics = dict(row.metrics)
     metrics.update(replayed)
-    page = _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay, warnings, timings)
+    page = _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay, warnings, timings,
+                 walk_source)
     tick = time.perf_counter()
     (out / PAGE).write_text(page, encoding="utf-8")
     timings["whole report, s"] = time.perf_counter() - started
@@ -301,12 +332,14 @@ def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_W
         "paper": {k: p for k, _, _, p, _, _ in TABLE}, "figures": {k: {f: p.name for f, p in v.items()}
                                                                   for k, v in figure_paths.items()},
         "video": video_info.as_dict() if video_info else None, "timings_s": timings, "warnings": warnings,
+        "walk_source": walk_source,
     }
     (out / "report.json").write_text(dumps(facts, indent=2) + "\n")
     return out / PAGE
 
 
-def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay, warnings, timings) -> str:
+def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay, warnings, timings,
+          walk_source: str) -> str:
     import mujoco
 
     cfg = run.config
@@ -325,7 +358,8 @@ def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay
     parts.append("<h2>Result beside the paper's</h2><div class=grid><div>")
     parts.append(_results_table(metrics, row.objective, row.feasible))
     parts.append("<p class=sub>The paper simulated the KHR-3HV in Adams and reports X_f, Z_f, R_f of its optimum "
-                 "(section 4); gaitopt's numbers are the re-simulated best stored design.</p></div><div>")
+                 "(section 4); gaitopt's numbers are the best stored design's walk at the verify setting ("
+                 f"{_e(walk_source)}).</p></div><div>")
     parts.append(_verify_html(run.directory / "verify.json"))
     parts.append("</div></div>")
     parts.append("<h2>Runs</h2>" + _runs_table(runset, root))
@@ -377,10 +411,12 @@ def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay
 def write_gait_report(problem, x, source: str, out_dir: str | Path, verify_json: str | Path | None = None,
                       video: bool = True, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT,
                       fps: float = DEFAULT_FPS, view: str = DEFAULT_VIEW,
-                      video_duration_s: float | None = None) -> Path:
+                      video_duration_s: float | None = None, walks_progress=None, frames_progress=None) -> Path:
     """The same page for one gait without a run (`gaitopt report --frames FILE | --params FILE`):
     OUT_DIR/index.html with the walk's table, its verification (`verify_json`, when it is of this
     gait), video, 3-D replay, the walk's figures and the gait itself, titled with `source`; returns its path.
+    The walk is verify's nominal walk kept beside `verify_json` when it is of this gait, problem and
+    setting, else the gait walked once (one line on stderr says which); progress callbacks as write_report's.
     """
     started = time.perf_counter()
     check_video_options(width, height, fps, video_duration_s, view)
@@ -392,9 +428,17 @@ def write_gait_report(problem, x, source: str, out_dir: str | Path, verify_json:
     timings: dict = {}
     tick = time.perf_counter()
     x = np.asarray(x, dtype=float)
-    rec = problem.simulator().walk(x)
+    rec, walk_source = (None, "walking the gait: no verify report of it") if verify_json is None else \
+        _kept_walk(Path(verify_json), problem, x)
+    _say(walk_source)
+    if rec is None:
+        rec = problem.simulator().walk(x)
+        if walks_progress is not None:
+            walks_progress(1, 1)
+        timings["simulation (one walk, every step recorded), s"] = time.perf_counter() - tick
+    else:
+        timings["verify's nominal walk, read back (every step recorded), s"] = time.perf_counter() - tick
     scored = problem.single_walk().score(walk_metrics(rec))
-    timings["simulation (one walk, every step recorded), s"] = time.perf_counter() - tick
     warnings = []
     tick = time.perf_counter()
     figure_paths = figs.write_figures(None, rec, out)
@@ -403,7 +447,8 @@ def write_gait_report(problem, x, source: str, out_dir: str | Path, verify_json:
     if video:
         tick = time.perf_counter()
         try:
-            video_info = write_video(rec, out / VIDEO, width, height, fps, video_duration_s, view)
+            video_info = write_video(rec, out / VIDEO, width, height, fps, video_duration_s, view,
+                                     progress=frames_progress)
         except RuntimeError as exc:
             warnings.append(f"No video: {exc}")
             print(f"gaitopt report: warning: {exc}", file=sys.stderr)
@@ -418,7 +463,8 @@ def write_gait_report(problem, x, source: str, out_dir: str | Path, verify_json:
              f"<title>{_e(title)}</title><style>{_CSS}</style></head><body><main>",
              f"<h1>{_e(title)}</h1>",
              f"<p class=sub>KHR-3HV, {_e(problem.foot)} foot; {_e(space.describe() if space.dim == 0 else 'a design')} "
-             f"walked once at {_e(problem.describe())}. gaitopt {_e(__version__)}, MuJoCo {_e(mujoco.__version__)}; "
+             f"walked once at {_e(problem.describe())} ({_e(walk_source)}). "
+             f"gaitopt {_e(__version__)}, MuJoCo {_e(mujoco.__version__)}; "
              f"page written {_e(_utc(time.time()))}.</p>"]
     parts += [f"<div class=warn>{_e(w)}</div>" for w in warnings]
     parts.append("<h2>Result beside the paper's</h2><div class=grid><div>")
@@ -453,6 +499,7 @@ def write_gait_report(problem, x, source: str, out_dir: str | Path, verify_json:
              "settings": problem.describe(), "feasible": scored["feasible"], "objective": scored["objective"],
              "metrics": {k: v for k, v in scored.items() if isinstance(v, (int, float, str, bool))},
              "figures": {k: {f: p.name for f, p in v.items()} for k, v in figure_paths.items()},
-             "video": video_info.as_dict() if video_info else None, "timings_s": timings, "warnings": warnings}
+             "video": video_info.as_dict() if video_info else None, "timings_s": timings, "warnings": warnings,
+             "walk_source": walk_source}
     (out / "report.json").write_text(dumps(facts, indent=2) + "\n")
     return out / PAGE

@@ -295,13 +295,24 @@ class WalkSimulator:
             rows = int(end_row[i]) + 1
             applied = controls[i, :, : self.model.nu]
             ctrl = np.vstack([applied, applied[-1:]])[:rows] if ok[i] else np.tile(self._fixed_ctrl, (rows, 1))
-            out.append(Trajectory(
-                foot=self.foot, settings=s, index=self.index, foot_params=walk_feet[i],
-                time_s=arrays[_TIME][i, :rows, 0], qpos=arrays["qpos"][i, :rows], ctrl=ctrl,
-                sensordata=arrays["sensordata"][i, :rows], samples=int(samples[i]), failure=failure[i],
-                total_mass_kg=walk_mass[i], x=xs[i], wall_s=elapsed, servo_params=self.params.servo,
-                cycle_s=self.space.cycle_s(xs[i]) if len(xs[i]) == self.space.dim else CYCLE_S))
+            out.append(self.trajectory(arrays[_TIME][i, :rows, 0], arrays["qpos"][i, :rows], ctrl,
+                                       arrays["sensordata"][i, :rows], int(samples[i]), failure[i], xs[i],
+                                       walk_mass[i], elapsed, walk_feet[i]))
         return out
+
+    def trajectory(self, time_s, qpos, ctrl, sensordata, samples: int, failure: str, x, total_mass_kg: float,
+                   wall_s: float = 0.0, foot_params: FootParams | None = None) -> Trajectory:
+        """A walk of this simulator from its records (rows of time s, qpos, ctrl rad, sensordata): what `run`
+        returns, and a walk kept on disk read back (storage.walk_file). `foot_params`: the walk's foot, by
+        default the one x designs (gait.space.foot_params), else the model's own."""
+        x = np.asarray(x, dtype=float)
+        if foot_params is None:
+            foot_params = self.space.foot_params(x) or self.params.foot
+        return Trajectory(foot=self.foot, settings=self.settings, index=self.index, foot_params=foot_params,
+                          time_s=time_s, qpos=qpos, ctrl=ctrl, sensordata=sensordata, samples=samples,
+                          failure=failure, total_mass_kg=total_mass_kg, x=x, wall_s=wall_s,
+                          servo_params=self.params.servo,
+                          cycle_s=self.space.cycle_s(x) if len(x) == self.space.dim else CYCLE_S)
 
     def _control_rows(self, ctrls, ok, perturbations) -> np.ndarray:
         """(n, n_steps, ncontrol) rows for the batch: commands, and pushes when any walk has one."""
