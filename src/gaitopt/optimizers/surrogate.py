@@ -39,9 +39,11 @@ class SurrogateOptions:
     hidden: tuple = (64, 64)
     #: L2 penalty of the weights.
     alpha: float = 1e-3
-    #: Epochs of the first fit, and of each later warm-started refit.
+    #: Epochs of the first fit, and of each later warm-started refit. 30 refit epochs (60 until
+    #: 2026-12-16) halve sao's own time with the same search results over 3 seeds (BENCHMARKS.md,
+    #: "Optimizer benchmark at the search setting": the `sao-refit-60` ablation).
     first_epochs: int = 400
-    refit_epochs: int = 60
+    refit_epochs: int = 30
     learning_rate: float = 3e-3
 
 
