@@ -6,8 +6,8 @@ objective: the paper's (Eq. 16 on the nominal walk) and the robust default of `g
 is a method with the problem's prior designs offered (`prior`, the same designs for every method,
 see gaitopt/optimizers/initial.py) or not (`no-prior`), or a part of sao switched off (the
 ablation, with the prior, on the first objective only): `sao-no-trust-region`, `sao-no-local`,
-`sao-no-confidence-bound`, `sao-single-network`, `sao-refit-60` (the previous default: 60 epochs
-for each warm refit, twice today's). Each run keeps its database in
+`sao-no-confidence-bound`, `sao-single-network`, `sao-refit-30` (30 epochs for each warm
+refit, half the default's). Each run keeps its database in
 DIR/<foot>/<objective>/<prior|no-prior>/<variant>/seed<S>-budget<B>/run.db: running the command
 again resumes unfinished runs, only reads finished ones, and reuses each run's verification
 (verify.json beside it). Per variant, median [min - max] over seeds of:
@@ -75,8 +75,8 @@ def ablations(sao) -> dict:
         "sao-no-local": dataclasses.replace(sao, local_points=0),
         "sao-no-confidence-bound": dataclasses.replace(sao, kappa=0.0),
         "sao-single-network": dataclasses.replace(sao, surrogate=dataclasses.replace(sao.surrogate, n_models=1)),
-        # the previous default, 60 epochs for each warm refit: twice the fit's cost (benchmarks/sao_cost.py)
-        "sao-refit-60": dataclasses.replace(sao, surrogate=dataclasses.replace(sao.surrogate, refit_epochs=60)),
+        # 30 epochs for each warm refit: half the fit's cost, the same look-ahead ranking (benchmarks/sao_cost.py)
+        "sao-refit-30": dataclasses.replace(sao, surrogate=dataclasses.replace(sao.surrogate, refit_epochs=30)),
     }
 
 
@@ -439,7 +439,7 @@ def _spread(s: dict, fmt) -> str:
 COLOURS = {"sao": "tab:red", "de": "tab:blue", "cmaes": "tab:green", "random": "tab:gray", "optuna-tpe": "tab:orange",
            "optuna-gp": "tab:brown", "nevergrad": "tab:purple", "sao-no-trust-region": "tab:pink",
            "sao-no-local": "tab:olive", "sao-no-confidence-bound": "tab:cyan", "sao-single-network": "black",
-           "sao-refit-60": "goldenrod"}
+           "sao-refit-30": "goldenrod"}
 
 
 def plot_ecdf(curves: dict, out: Path, budget: int, title: str, n_seeds: int, name: str = "ecdf.png") -> Path:

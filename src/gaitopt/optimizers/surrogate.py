@@ -39,11 +39,12 @@ class SurrogateOptions:
     hidden: tuple = (64, 64)
     #: L2 penalty of the weights.
     alpha: float = 1e-3
-    #: Epochs of the first fit, and of each later warm-started refit. 30 refit epochs (60 until
-    #: 2026-12-16) halve sao's own time with the same search results over 3 seeds (BENCHMARKS.md,
-    #: "Optimizer benchmark at the search setting": the `sao-refit-60` ablation).
+    #: Epochs of the first fit, and of each later warm-started refit. 30 refit epochs would halve
+    #: sao's own time and did as well on the paper's objective (BENCHMARKS.md, "Optimizer benchmark
+    #: at the search setting": the `sao-refit-30` ablation), but walked 90 mm where 60 walked 179 mm
+    #: on the demo's seed of the robust default: 60 stays until the robust comparison decides.
     first_epochs: int = 400
-    refit_epochs: int = 30
+    refit_epochs: int = 60
     learning_rate: float = 3e-3
 
 
