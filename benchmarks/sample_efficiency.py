@@ -370,8 +370,8 @@ def ecdf(curves: list[np.ndarray], budget: int, targets=ECDF_TARGETS_MM) -> np.n
 
 def ecdf_ratio(curves: dict, budget: int) -> dict:
     """Over all targets at once: the best peer's share of (seed, target) pairs reached after the whole
-    budget, and the walks sao needed to reach that share; their quotient is how many times fewer
-    walks sao needed for what the best peer reached (a lower bound when sao got there at once)."""
+    budget, and the walks sao needed to reach that share; budget / those walks is how many times
+    fewer walks sao needed for what the best peer reached (None when sao never reached it)."""
     peers = {name: ecdf(runs, budget)[-1] for name, runs in curves.items() if name in PEERS_OF_SAO}
     if "sao" not in curves or not peers:
         return {"value": None, "lower_bound": False}
