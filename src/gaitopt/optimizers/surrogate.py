@@ -27,7 +27,8 @@ def one_blas_thread():
     return _THREADPOOLS.limit(limits=1)
 
 
-#: The hidden layers' activation of every member (scikit-learn's default) and what it computes.
+#: The hidden layers' activation of every member (scikit-learn's default); `MLPEnsemble.predict`'s
+#: forward pass computes it (np.maximum), so the two must change together.
 _HIDDEN_ACTIVATION = "relu"
 
 
