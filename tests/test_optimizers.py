@@ -1,5 +1,7 @@
 """Optimizers on 16-D test functions with known optima; walks counted, determinism, memo, budget."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -41,6 +43,9 @@ CASES = [
     (constrained_linear, "cmaes", 2000, 0.5),
     (constrained_linear, "sao", 250, 4.5),
     (constrained_linear, "de", 8000, 0.5),
+    # sao with its local points by Thompson sampling over the ensemble: the same tolerances
+    (sphere, "sao-thompson", 300, 3.0),
+    (constrained_linear, "sao-thompson", 250, 4.5),
 ]
 
 
@@ -48,6 +53,8 @@ CASES = [
 def test_method_finds_known_optimum(function, method, budget, tol):
     optimum = -8.0 if function is constrained_linear else 0.0
     options = FAST_SAO if method == "sao" else None
+    if method == "sao-thompson":
+        method, options = "sao", replace(FAST_SAO, local_choice="thompson")
     r = gaitopt.minimize(function, method=method, budget=budget, seed=1, bounds=BOUNDS, options=options)
     assert r.n_walks == budget == len(r.history)
     assert r.fun - optimum <= tol
@@ -147,8 +154,6 @@ def _sao_tags(options, tmp_path, budget=32):
 
 
 def test_sao_ablation_switches_remove_their_part(tmp_path):
-    from dataclasses import replace
-
     full, X = _sao_tags(TINY_SAO, tmp_path)
     assert "local" in full and "confidence-bound" in full
     no_local, _ = _sao_tags(replace(TINY_SAO, local_points=0), tmp_path)
@@ -158,12 +163,12 @@ def test_sao_ablation_switches_remove_their_part(tmp_path):
     _, X_single = _sao_tags(replace(TINY_SAO, surrogate=replace(TINY_SAO.surrogate, n_models=1)), tmp_path)
     n = TINY_SAO.min_initial  # same initial design, then the single network proposes other points
     assert np.array_equal(X_single[:n], X[:n]) and not np.allclose(X_single[n:], X[n:])
+    thompson, X_thompson = _sao_tags(replace(TINY_SAO, local_choice="thompson"), tmp_path)
+    assert "local" in thompson and np.array_equal(X_thompson[:n], X[:n]) and not np.allclose(X_thompson[n:], X[n:])
 
 
 @pytest.mark.parametrize("trust_region", [True, False])
 def test_sao_bounded_searches_stay_in_the_trust_region_only_when_it_is_on(trust_region):
-    from dataclasses import replace
-
     from gaitopt.executors import SerialExecutor
     from gaitopt.optimizers import Evaluator, MLPEnsemble
     from gaitopt.optimizers.initial import to_unit

@@ -378,6 +378,20 @@ class Chromium:
         shutil.rmtree(self.profile, ignore_errors=True)
 
 
+def test_report_results_table_shows_the_walks_energy_and_rollover(report):
+    """The table's energy rows are the metrics of the walk the report shows (report.json), formatted."""
+    from gaitopt.report.html import EXTRA, _e, _num
+
+    metrics = json.loads((report.parent / "report.json").read_text())["metrics"]
+    text = report.read_text()
+    table = text[text.index('<table id="results">'):]
+    table = table[:table.index("</table>")]
+    for key, label, _unit, digits in EXTRA:
+        if key in ("work_j", "electrical_j", "cost_of_transport", "toe_spring_stored_j", "rollover_share"):
+            assert f"<td class=l>{_e(label)}</td><td></td><td>{_num(metrics.get(key), digits)}</td>" in table, key
+    assert metrics["electrical_j"] > metrics["work_j"] > 0.0
+
+
 def test_report_page_refers_to_nothing_outside_itself(report):
     text = report.read_text()
     assert not re.search(r"(?i)\b(https?|wss?|ftp):", text)

@@ -21,7 +21,7 @@ from .gait.space import (CLEARANCE_VARIABLES, CODESIGNS, CYCLE_VARIABLES, GYRO_V
 from .optimizers.baselines import CmaesOptions, DeOptions, RandomOptions
 from .optimizers.minimize import METHODS
 from .optimizers.peers import NevergradOptions, OptunaGpOptions, OptunaTpeOptions
-from .optimizers.sao import SaoOptions
+from .optimizers.sao import LOCAL_CHOICES, SaoOptions
 from .optimizers.surrogate import SurrogateOptions
 from .problem.defaults import DEFAULT_BOUNDS
 from .problem.problem import WalkingConstraints
@@ -289,6 +289,7 @@ CHOICES = {
     "simulation.jacobian": tuple(JACOBIANS),
     "gait.stabilizer": STABILIZERS,
     "gait.codesign": CODESIGNS,
+    "sao.local_choice": LOCAL_CHOICES,
     "de.strategy": ("best1bin", "rand1bin", "currenttobest1bin", "best2bin", "rand2bin"),
 }
 # The search setting is physics like the verify setting: the same ranges and choices.

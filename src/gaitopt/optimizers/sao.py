@@ -38,6 +38,10 @@ RESPONSE_CLIP = {
 }
 
 
+#: The ways of picking the local points (`SaoOptions.local_choice`).
+LOCAL_CHOICES = ("lcb", "thompson")
+
+
 @dataclass(frozen=True)
 class SaoOptions:
     """Settings of the approximated optimization; defaults chosen by benchmarks/sample_efficiency.py.
@@ -72,6 +76,11 @@ class SaoOptions:
     trust_region: bool = True
     #: Exploration weight of the lower confidence bound.
     kappa: float = 1.0
+    #: How the local points are picked from the perturbations of the best design: "lcb", the best
+    #: by the lower confidence bound (by the mean when kappa is 0); "thompson", one ensemble member
+    #: after another, each point the best of the cloud by that member alone (Thompson sampling over
+    #: the ensemble: the points spread where the members disagree on where the optimum is).
+    local_choice: str = "lcb"
     de_popsize: int = 8
     de_maxiter: int = 40
     surrogate: SurrogateOptions = field(default_factory=SurrogateOptions)
@@ -190,14 +199,26 @@ def propose_batch(problem, evaluations, ensemble, options: SaoOptions, rng, size
     if options.kappa > 0:
         add(_de_minimum(lcb, lo, hi, rng, options, seeds), "confidence-bound")
     cloud = _perturb_subsets(best, trust_length, 500, rng)
-    cloud_score = lcb(cloud) if options.kappa > 0 else mean(cloud)
-    n_local = 0
-    for j in np.argsort(cloud_score):
-        if n_local >= options.local_points or len(chosen) >= size - options.explore_points:
-            break
+    if options.local_choice == "thompson":
+        members = surrogate.members(cloud)
+        m = members.mean(axis=0)
+        cloud_score = m - options.kappa * members.std(axis=0)
+        queues = [iter(np.argsort(members[k])) for k in rng.permutation(len(members))]
+    else:
+        cloud_score = lcb(cloud) if options.kappa > 0 else mean(cloud)
+        queues = [iter(np.argsort(cloud_score))]
+    n_local, turn = 0, 0
+    while n_local < options.local_points and len(chosen) < size - options.explore_points and queues:
+        queue = queues[turn % len(queues)]
+        j = next(queue, None)
+        if j is None:
+            queues.remove(queue)
+            continue
         before = len(chosen)
         add(cloud[j], "local")
-        n_local += len(chosen) - before
+        if len(chosen) > before:
+            n_local += 1
+            turn += 1
     candidates = qmc.LatinHypercube(d=dim, seed=rng).random(400)
     spread = surrogate.mean_and_spread(candidates)[1]
     for j in np.argsort(-spread):

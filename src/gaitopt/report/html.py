@@ -52,6 +52,16 @@ EXTRA = [
     ("double_support_fraction", "double-support fraction", "", 3),
     ("peak_torque_nm", "peak leg servo torque (limit 1.373)", "N*m", 3),
     ("cop_margin_mm", "least CoP distance inside the support polygon", "mm", 1),
+    # energy and naturalness (simulation.metrics, issue 21)
+    ("work_j", "servos' positive mechanical work", "J", 2),
+    ("electrical_j", "electrical energy (work plus copper loss)", "J", 2),
+    ("cost_of_transport", "cost of transport, electrical / (m g Z_f)", "", 2),
+    ("toe_spring_stored_j", "energy the toe springs stored", "J", 4),
+    ("toe_spring_returned_j", "energy the toe springs gave back", "J", 4),
+    ("rollover_share", "heel-to-toe CoP travel per stance, share of foot length", "", 2),
+    ("heel_strike_share", "stances starting on the heel", "", 2),
+    ("toe_off_share", "stances ending on the toes", "", 2),
+    ("com_vertical_sine_r2", "CoM height against a sinusoid, R^2", "", 2),
 ]
 _FUNCTIONS = ("roll (hip and ankle)", "hip pitch", "knee pitch", "ankle pitch")
 #: Caption of each figure.
