@@ -146,7 +146,7 @@ def test_config_codesign_bounds_and_errors():
     assert tuple(b[16 + FOOT_NAMES.index("heel_ratio")]) == FOOT_VARIABLES[2][2]
     problem = config.problem("search")
     assert problem.space.codesign == "foot" and problem.bounds.shape == (21, 2)
-    with pytest.raises(InputError, match=r"robot\.foot\.heel_ratio\[0\] = 0.3 is outside the allowed range \[0.5, 0.9\]"):
+    with pytest.raises(InputError, match=r"robot\.foot\.heel_ratio\[0\] = 0.3 is outside the allowed range 0.5\.\.0.9"):
         load_config(overrides={"gait.codesign": "foot", "robot.foot.heel_ratio": [0.3, 0.8]})
     with pytest.raises(InputError, match="gait.codesign = 'hand' is not one of none, foot"):
         load_config(overrides={"gait.codesign": "hand"})

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, read_user_toml
+from .errors import InputError, check_number, read_user_toml
 from .gait.functions import PARAMETER_NAMES
 from .gait.space import (CLEARANCE_VARIABLES, CODESIGNS, CYCLE_VARIABLES, GYRO_VARIABLES, PAPER_SPACE, STABILIZERS,
                          GaitSpace)
@@ -298,17 +298,9 @@ CHOICES.update({"search." + k.split(".", 1)[1]: v for k, v in list(CHOICES.items
 
 
 def _check_number(path: str, value, kind: type):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"config: {path} = {value!r} must be a {'whole number' if kind is int else 'number'}")
-    if kind is int and not float(value).is_integer():
-        raise InputError(f"config: {path} = {value!r} must be a whole number")
-    if not math.isfinite(float(value)):
-        raise InputError(f"config: {path} = {value} is not finite")
-    if path in RANGES:
-        lo, hi = RANGES[path]
-        if not lo <= value <= hi:
-            raise InputError(f"config: {path} = {value} is outside the allowed range [{lo}, {hi}]")
-    return kind(value)
+    """A config number (`kind` int or float) checked against RANGES (errors.check_number's one-line errors)."""
+    low, high = RANGES.get(path, (-math.inf, math.inf))
+    return check_number(f"config: {path}", value, low, high, integer=kind is int)
 
 
 def _coerce(path: str, value, default):
