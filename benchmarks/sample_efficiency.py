@@ -36,7 +36,7 @@ far): a higher curve reaches more targets with fewer simulations.
 
     python benchmarks/sample_efficiency.py [--budget 600] [--seeds 0-4] [--methods sao,de,...]
         [--objective both|paper|robust] [--prior both|on|off] [--no-ablation] [--ablations A,B] [--integrator NAME]
-        [--timestep S] [--verify-samples 20]
+        [--timestep S] [--verify-samples 20] [--prior-from PARAMS.json]
         [--workers N | --scheduler local:N] [--out DIR] [--quick] [--json]
 """
 
@@ -53,6 +53,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gaitopt.cli.common import with_prior_from
 from gaitopt.config import DEFAULT_BUDGET, RunConfig, to_dict
 from gaitopt.errors import InputError
 from gaitopt.executors import make_executor
@@ -129,14 +130,17 @@ def objective_name(problem: GaitProblem) -> str:
 
 
 def make_problems(objective: str, foot: str, integrator: str | None = None,
-                  timestep_s: float | None = None) -> tuple[GaitProblem, GaitProblem]:
+                  timestep_s: float | None = None, prior_from: str | None = None) -> tuple[GaitProblem, GaitProblem]:
     """The benchmark's problems, `gaitopt optimize`'s for that objective and foot: the one searched (at
     the search setting, or the integrator and time step given) and the one each final gait is judged by
-    (at the verify setting)."""
+    (at the verify setting). `prior_from`: a params file the prior designs are drawn around, as
+    `gaitopt optimize --prior-from` takes it."""
     config = RunConfig()
     changes = {k: v for k, v in (("integrator", integrator), ("timestep_s", timestep_s)) if v is not None}
     config = dataclasses.replace(config, objective=objective, foot=foot,
                                  search=dataclasses.replace(config.search, **changes))
+    if prior_from is not None:
+        config = with_prior_from(config, prior_from)
     return config.problem("search"), config.problem("verify")
 
 
@@ -604,6 +608,9 @@ def main() -> None:
                         help="perturbed walks verifying each run's final gait (0: skip)")
     parser.add_argument("--workers", default=None, help="N processes, 'serial' or 'threads:N' (default: the cores)")
     parser.add_argument("--scheduler", default=None, help="Dask: local:N or tcp://HOST:PORT")
+    parser.add_argument("--prior-from", default=None, metavar="PARAMS.json",
+                        help="draw every method's prior designs around this gait (e.g. gaitopt zmp's zmp_fit.json); "
+                             "the runs go under DIR/prior-from-<file name>")
     parser.add_argument("--target-mm", type=float, default=TARGET_MM)
     parser.add_argument("--out", default="runs/benchmarks", metavar="DIR", help="run databases and the plots")
     parser.add_argument("--quick", action="store_true", help=f"budget {QUICK['budget']}, seeds {QUICK['seeds']}")
@@ -619,13 +626,17 @@ def main() -> None:
     objectives = ["paper", "robust"] if args.objective == "both" else [args.objective]
     log = (lambda *a: print(*a, file=sys.stderr, flush=True)) if args.json else (lambda *a: print(*a, flush=True))
     out = Path(args.out)
+    if args.prior_from is not None:
+        if args.prior == "off":
+            parser.error("--prior-from gives the prior designs' centre: not with --prior off")
+        out = out / f"prior-from-{Path(args.prior_from).stem}"
     out.mkdir(parents=True, exist_ok=True)
     executor = make_executor(args.workers, args.scheduler)
     start = time.perf_counter()
     results = []
     try:
         for k, objective in enumerate(objectives):
-            problem, judged = make_problems(objective, args.foot, args.integrator, args.timestep)
+            problem, judged = make_problems(objective, args.foot, args.integrator, args.timestep, args.prior_from)
             log(f"{objective} objective:")
             results.append(run_objective(problem, judged, methods, priors, not args.no_ablation and k == 0, seeds,
                                          budget, executor, out, args, log))

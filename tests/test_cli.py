@@ -85,6 +85,8 @@ def test_bad_params_file_is_one_line_exit_2(tmp_path, name, capsys, monkeypatch)
     (["optimize", "--max-slip", "nan", "--out", "X"], "max-slip"),
     (["verify", "--params", "nope.json"], "params"),
     (["verify"], "source"),
+    (["optimize", "--prior-from", "nope.json", "--out", "X"], "prior-from"),
+    (["optimize", "--no-prior", "--prior-from", "nope.json", "--out", "X"], "prior-from"),
 ])
 def test_bad_flags_are_one_line_exit_2_and_write_nothing(tmp_path, args, field, capsys, monkeypatch):
     out = run_here(capsys, monkeypatch, *args, cwd=tmp_path)
@@ -119,6 +121,39 @@ def test_bad_config_is_one_line_exit_2(tmp_path, name, capsys, monkeypatch):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and field in lines[0], lines
     assert not (tmp_path / "X" / "run.db").exists()
+
+
+def test_prior_from_centres_every_methods_prior_designs_on_the_given_gait(tmp_path, capsys, monkeypatch):
+    """`--prior-from`: the first design walked is the file's gait clipped into the bounds (then made
+    sole-flat, as every prior design is); the run's config keeps it, a resume with another is refused."""
+    import numpy as np
+
+    from gaitopt.config import RunConfig
+    from gaitopt.gait.functions import PARAMETER_NAMES
+    from gaitopt.gait.params_io import save_params
+    from gaitopt.problem.defaults import DEFAULT_GAIT
+    from gaitopt.storage import RunDatabase
+
+    x = np.array(DEFAULT_GAIT, dtype=float)
+    x[PARAMETER_NAMES.index("b3")] += 5.0
+    x[PARAMETER_NAMES.index("a1")] = 90.0  # far outside the bounds: clipped
+    save_params(tmp_path / "fit.json", x)
+    args = ["optimize", "--objective", "paper", "--method", "random", "--budget", "2", "--workers", "serial",
+            "--no-verify", "--no-report", "--out", str(tmp_path / "run")]
+    out = run_here(capsys, monkeypatch, *args, "--prior-from", str(tmp_path / "fit.json"))
+    assert out.returncode == 0, out.stderr
+    assert "1 of 16 values lie outside the bounds and are clipped: a1 90.0 ->" in out.stderr
+    problem = RunConfig(objective="paper", prior_centre=tuple(x)).problem("search")
+    expected = problem.prior_designs(problem.prior_centre()[None, :])[0]
+    assert problem.prior_centre()[0] == problem.upper[0] and problem.prior_centre()[1:].tolist() == x[1:].tolist()
+    with RunDatabase.in_directory(tmp_path / "run") as store:
+        first = min(store.rows(), key=lambda r: r.seq)
+    assert np.allclose(first.x, expected, atol=1e-9)
+    other = x.copy()
+    other[PARAMETER_NAMES.index("b3")] += 1.0
+    save_params(tmp_path / "other.json", other)
+    out = run_here(capsys, monkeypatch, *args, "--prior-from", str(tmp_path / "other.json"))
+    assert out.returncode == 2 and "prior_centre" in out.stderr
 
 
 def test_errors_reach_the_user_as_one_line_without_traceback(tmp_path):

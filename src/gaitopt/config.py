@@ -136,6 +136,11 @@ class RunConfig:
     objective: str = "robust"
     #: Offer the problem's prior designs to the method first (the same for every method; --no-prior: off).
     prior: bool = True
+    #: The design the prior designs are drawn around, in the gait space's units (deg; s for the
+    #: cycle and gyro gains), clipped into the bounds; empty: the problem's own centre (the default
+    #: gait when walking is required). `optimize --prior-from FILE` sets it from a params file, such
+    #: as the Eq. 1 fit that `gaitopt zmp` writes.
+    prior_centre: tuple = ()
     #: Per-variable bounds overrides, in the variable's unit (deg; s for cycle_s and the gyro gains):
     #: name -> [low, high].
     bounds: dict = field(default_factory=dict)
@@ -164,6 +169,9 @@ class RunConfig:
     def __post_init__(self):
         if self.gait.codesign == "foot" and self.foot != "toed":
             raise ValueError(f"gait.codesign = 'foot' designs the toed foot; foot = '{self.foot}' has no toes")
+        if self.prior_centre and len(self.prior_centre) != self.gait.dim:
+            raise ValueError(f"prior_centre has {len(self.prior_centre)} values; the gait space "
+                             f"{self.gait.describe()} has {self.gait.dim} variables")
 
     def bounds_array(self) -> np.ndarray:
         """(dim, 2) bounds of the run's gait space (`gait`) with the overrides (and a co-designed foot's) applied."""
@@ -185,7 +193,7 @@ class RunConfig:
         physics = self.simulation if setting == "verify" else self.search
         common = dict(foot=self.foot, settings=physics, servo=self.servo, space=self.gait,
                       lower=tuple(float(v) for v in b[:, 0]), upper=tuple(float(v) for v in b[:, 1]),
-                      max_slip_mm=self.max_slip_mm or None)
+                      max_slip_mm=self.max_slip_mm or None, prior_centre_x=self.prior_centre or None)
         if self.objective == "robust":
             r = self.robust
             return RobustGaitProblem(**common, stages=r.stages, quantile=r.quantile, chance=r.chance,
@@ -205,9 +213,14 @@ class RunConfig:
         if self.gait.codesign == "none":  # without co-design a run is what it was before co-design existed
             d.pop("robot", None)
             d["gait"].pop("codesign", None)
+        if not self.prior_centre:  # nor, without one, before a prior centre could be given
+            d.pop("prior_centre", None)
         return d
 
 
+#: |value| limit of each of prior_centre's numbers (deg, or s for the cycle and gyro gains): a
+#: sanity bound; the problem clips the centre into the run's bounds.
+PRIOR_CENTRE_LIMIT = 360.0
 #: Allowed numeric ranges, by dotted field name: (low, high), inclusive.
 RANGES = {
     "budget": (1, MAX_BUDGET),
@@ -331,6 +344,11 @@ def _coerce(path: str, value, default):
         if stages[0] != 1 or any(b <= a for a, b in zip(stages, stages[1:])):
             raise InputError(f"config: {path} = {list(stages)} must start at 1 and grow (e.g. [1, 4, 16])")
         return stages
+    if path == "prior_centre":
+        if not isinstance(value, (list, tuple)):
+            raise InputError(f"config: {path} = {value!r} must be a list of numbers (one per design variable)")
+        return tuple(check_number(f"config: {path}[{i}]", v, -PRIOR_CENTRE_LIMIT, PRIOR_CENTRE_LIMIT)
+                     for i, v in enumerate(value))
     if isinstance(default, tuple):
         if not isinstance(value, (list, tuple)) or len(value) != len(default):
             raise InputError(f"config: {path} = {value!r} must be a list of {len(default)} numbers")

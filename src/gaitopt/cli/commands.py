@@ -12,7 +12,7 @@ from pathlib import Path
 from ..errors import InputError
 from .common import (FEET, add_gait_arguments, add_progress_argument, check_out_dir, foot_line, foot_summary,
                      frames_verify_path, load_gait, parse_number, print_json, progress_bar, servo_overrides,
-                     shows_progress, write_json)
+                     shows_progress, with_prior_from, write_json)
 from ..optimizers.minimize import METHODS
 from ..problem.ranking import total_walks
 
@@ -37,6 +37,9 @@ def register(sub) -> None:
     p.add_argument("--stages", type=str, default=None, metavar="1,4,16",
                    help="racing stages of the robust objective, cumulative walks; K = the last (default 1,4,16)")
     p.add_argument("--no-prior", action="store_true", help="start every method blind: no prior designs")
+    p.add_argument("--prior-from", metavar="PARAMS.json", default=None,
+                   help="draw the prior designs around this gait (a params file, e.g. gaitopt zmp's zmp_fit.json), "
+                        "clipped into the bounds")
     p.add_argument("--clearance", action="store_true", default=None,
                    help="widen the design: knee and ankle sin(2wt) terms e3, e4 (deg)")
     p.add_argument("--free-cycle", action="store_true", default=None,
@@ -151,6 +154,8 @@ def cmd_optimize(args) -> int:
     }
     overrides.update(servo_overrides(args.servo))
     config = load_config(args.config, overrides)
+    if args.prior_from is not None:
+        config = with_prior_from(config, args.prior_from)
     workers = None if config.workers == "auto" else config.workers
     parse_workers(workers)  # validate before anything is written
     if config.scheduler:

@@ -232,6 +232,35 @@ def servo_overrides(path: str | None) -> dict:
     return {f"servo.{k}": v for k, v in asdict(servo_from_file(path)).items()}
 
 
+def with_prior_from(config, path: str):
+    """The run config with its prior centre read from a params file (a paper design is widened into the
+    run's gait space); says on stderr which values lie outside the bounds and are clipped."""
+    import dataclasses
+
+    from ..gait.params_io import gait_space_of, load_params
+
+    if not config.prior:
+        raise InputError("prior-from: gives the prior designs' centre; it cannot be used with --no-prior")
+    x, mapping = load_params(path, "prior-from")
+    space = gait_space_of(mapping, "prior-from")
+    if space != config.gait:
+        if not space.is_paper:
+            raise InputError(f"prior-from: '{path}' is a design of {space.describe()}; the run's gait space is "
+                             f"{config.gait.describe()}")
+        x = config.gait.widen(x)
+    try:
+        config = dataclasses.replace(config, prior_centre=tuple(float(v) for v in x))
+    except ValueError as exc:
+        raise InputError(f"prior-from: {exc}") from None
+    b = config.bounds_array()
+    outside = [f"{n} {v:.1f} -> {min(max(v, lo), hi):.1f}" for n, v, (lo, hi) in zip(config.gait.names, x, b)
+               if not lo <= v <= hi]
+    if outside:
+        print(f"gaitopt optimize: prior-from: {len(outside)} of {len(x)} values lie outside the bounds and are "
+              f"clipped: {', '.join(outside)}", file=sys.stderr)
+    return config
+
+
 def load_servo(args):
     """The servo model of `--servo FILE`, or None (the datasheet defaults)."""
     path = getattr(args, "servo", None)

@@ -25,16 +25,16 @@ ALLOWED_KEYS = {"x", "foot", "metrics", "objective", "method", "seed", "verify",
                 "settings", "foot_params"}
 
 
-def _read_mapping(path: Path) -> dict:
-    text = read_user_file(path, "params")
+def _read_mapping(path: Path, source: str = "params") -> dict:
+    text = read_user_file(path, source)
     if path.suffix.lower() == ".toml":
-        return parse_user_toml(text, path, "params")
+        return parse_user_toml(text, path, source)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise InputError(f"params: '{path}' is not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        raise InputError(f"{source}: '{path}' is not valid JSON ({exc.msg} at line {exc.lineno})") from None
     if not isinstance(data, dict):
-        raise InputError(f"params: '{path}' must hold an object with key 'x', not a {type(data).__name__}")
+        raise InputError(f"{source}: '{path}' must hold an object with key 'x', not a {type(data).__name__}")
     return data
 
 
@@ -78,10 +78,11 @@ def design_vector(values, field: str = "x", names: tuple = PARAMETER_NAMES) -> n
     return np.array([check_number(f"{field}: {name}", v) for name, v in zip(names, values)])
 
 
-def load_params(path: str | Path) -> tuple[np.ndarray, dict]:
-    """Read a params file: (design vector, the whole mapping); `gait_space_of(mapping)` names its space."""
-    data = _read_mapping(Path(path))
-    return design_from_mapping(data), data
+def load_params(path: str | Path, source: str = "params") -> tuple[np.ndarray, dict]:
+    """Read a params file: (design vector, the whole mapping); `gait_space_of(mapping)` names its space.
+    Errors name `source` (the flag that gave the file)."""
+    data = _read_mapping(Path(path), source)
+    return design_from_mapping(data, source), data
 
 
 def save_params(path: str | Path, x: np.ndarray, space: GaitSpace = PAPER_SPACE, **extra) -> Path:

@@ -217,6 +217,9 @@ class GaitProblem(Problem):
     #: Walking required (steps, time in the air, clearance, slip); None: the paper's Eq. 11-14 alone.
     walking: WalkingConstraints | None = None
     responses: tuple = GAIT_RESPONSES
+    #: Where the prior designs are drawn (`prior_centre`), problem units; None: the problem's own
+    #: centre. Not part of `key`: it changes where a method starts, never what a walk measures.
+    prior_centre_x: tuple | None = None
 
     def __post_init__(self):
         if isinstance(self.space, dict):  # a stored run's space
@@ -254,7 +257,10 @@ class GaitProblem(Problem):
     def prior_centre(self) -> np.ndarray | None:
         """Where the prior designs are drawn (optimizers.initial), problem units: the documented
         default gait, which steps (9 steps, its feet in the air 59 % of the periodic part), when
-        walking is required; None (the centre of the bounds) otherwise."""
+        walking is required; None (the centre of the bounds) otherwise. A given `prior_centre_x`
+        (clipped into the bounds) comes before both."""
+        if self.prior_centre_x is not None:
+            return np.clip(np.asarray(self.prior_centre_x, dtype=float), self.lower, self.upper)
         if self.walking is None:
             return None
         return np.clip(self.space.widen(DEFAULT_GAIT), self.lower, self.upper)
