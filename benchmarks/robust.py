@@ -9,7 +9,9 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `previous` (the default until issue 19): no walking constraints, K = 5 walks (racing after the
   nominal one) on 4 draws shared by the whole run, searched at the verify setting (RK4 1 ms);
 - `paper`: the paper's Eq. 16 on the nominal walk, searched at the search setting;
-- `flat`: the default on the flat sole of the same outline (issue 21: toes against a flat sole).
+- `flat`: the default on the flat sole of the same outline (issue 21: toes against a flat sole);
+- `codesign`: the default with the toed foot's parameters designed beside the gait (`--codesign
+  foot`, bounds `[robot.foot]`: issue 21's co-design against the paper's foot at equal walks).
 
 Per run: nominal Z_f at the verify setting, steps, time in the air, slip, the verified feasible
 rate and median Z_f under `--draws` new perturbations, the weakest factor, and the wall time of the
@@ -38,6 +40,7 @@ CONFIGS = {
                  "robust.holdout_draws": 0, "search.integrator": "rk4", "search.timestep_s": 0.001},
     "paper": {"objective": "paper"},
     "flat": {"foot": "flat"},
+    "codesign": {"gait.codesign": "foot"},
 }
 KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_forward_median_mm",
         "cost_of_transport", "rollover_share", "toe_load_share_mean")
