@@ -54,7 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.cli.common import with_prior_from
-from gaitopt.config import DEFAULT_BUDGET, RunConfig, to_dict
+from gaitopt.config import DEFAULT_BUDGET, RunConfig, to_dict, without_later_defaults
 from gaitopt.errors import InputError
 from gaitopt.executors import make_executor
 from gaitopt.optimizers.minimize import METHODS, minimize
@@ -208,7 +208,8 @@ def run_variant(problem: GaitProblem, variant: Variant, seed: int, budget: int, 
     directory = run_dir(out, problem, variant, seed, budget)
     directory.mkdir(parents=True, exist_ok=True)
     key = {"variant": variant.name, "method": variant.method, "prior": variant.prior,
-           "options": to_dict(variant.options), "seed": seed, "budget": budget, "problem": problem.key()}
+           "options": without_later_defaults(to_dict(variant.options), variant.method.replace("-", "_")),
+           "seed": seed, "budget": budget, "problem": problem.key()}
     key = json.loads(json.dumps(key))  # as stored: tuples become lists
     with RunDatabase.in_directory(directory) as store:
         info = store.info()

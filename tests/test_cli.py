@@ -156,6 +156,19 @@ def test_prior_from_centres_every_methods_prior_designs_on_the_given_gait(tmp_pa
     assert out.returncode == 2 and "prior_centre" in out.stderr
 
 
+def test_fields_added_later_stay_out_of_a_run_identity_at_their_old_value():
+    """A run stored before `prior_centre` and `sao.local_choice` existed resumes: at the values that
+    reproduce it they are not part of the identity; at any other they are."""
+    from dataclasses import replace
+
+    from gaitopt.config import RunConfig
+
+    default = RunConfig().identity()
+    assert "prior_centre" not in default and "local_choice" not in default["sao"]
+    other = RunConfig(prior_centre=(1.0,) * 16, sao=replace(RunConfig().sao, local_choice="thompson")).identity()
+    assert other["prior_centre"] == [1.0] * 16 and other["sao"]["local_choice"] == "thompson"
+
+
 def test_errors_reach_the_user_as_one_line_without_traceback(tmp_path):
     """Through the real console entry point: argparse errors and InputErrors alike."""
     bad = tmp_path / "bad.json"

@@ -213,9 +213,24 @@ class RunConfig:
         if self.gait.codesign == "none":  # without co-design a run is what it was before co-design existed
             d.pop("robot", None)
             d["gait"].pop("codesign", None)
-        if not self.prior_centre:  # nor, without one, before a prior centre could be given
-            d.pop("prior_centre", None)
-        return d
+        return without_later_defaults(d)
+
+
+#: Fields added after runs were stored, each with the value that reproduces those runs: at that value
+#: a field is left out of a run's identity, so that the older runs still resume (dotted names).
+LATER_DEFAULTS = {"prior_centre": [], "sao.local_choice": "lcb"}
+
+
+def without_later_defaults(d: dict, prefix: str = "") -> dict:
+    """A config (or one of its tables, `prefix` its dotted name) as plain data, without the fields of
+    LATER_DEFAULTS that hold the value they had before they existed."""
+    out = {}
+    for key, value in d.items():
+        path = f"{prefix}.{key}" if prefix else key
+        if path in LATER_DEFAULTS and to_dict(value) == LATER_DEFAULTS[path]:
+            continue
+        out[key] = without_later_defaults(value, path) if isinstance(value, dict) else value
+    return out
 
 
 #: |value| limit of each of prior_centre's numbers (deg, or s for the cycle and gyro gains): a
