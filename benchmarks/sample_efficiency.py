@@ -376,16 +376,16 @@ def ecdf(curves: list[np.ndarray], budget: int, targets=ECDF_TARGETS_MM) -> np.n
     return reached / max(len(curves) * len(targets), 1)
 
 
-def ecdf_ratio(curves: dict, budget: int) -> dict:
+def ecdf_ratio(curves: dict, budget: int, variant: str = "sao") -> dict:
     """Over all targets at once: the best peer's share of (seed, target) pairs reached after the whole
-    budget, and the walks sao needed to reach that share; budget / those walks is how many times
-    fewer walks sao needed for what the best peer reached (None when sao never reached it)."""
+    budget, and the walks sao (or the sao `variant`) needed to reach that share; budget / those walks
+    is how many times fewer walks it needed for what the best peer reached (None when it never did)."""
     peers = {name: ecdf(runs, budget)[-1] for name, runs in curves.items() if name in PEERS_OF_SAO}
-    if "sao" not in curves or not peers:
+    if variant not in curves or not peers:
         return {"value": None, "lower_bound": False}
     best = max(peers, key=peers.get)
     share = peers[best]
-    sao = ecdf(curves["sao"], budget)
+    sao = ecdf(curves[variant], budget)
     reached = np.flatnonzero(sao >= share - 1e-12)
     if share <= 0 or not reached.size:
         return {"value": None, "lower_bound": False, "against": best, "share": share}
@@ -538,6 +538,9 @@ def run_objective(problem: GaitProblem, judged: GaitProblem, methods: list[str],
                 ratios[f"{'prior' if prior else 'no-prior'}:{what}"] = {**r, "against": best_name}
             by_label = {v.name: curves[v] for v in curves if v.prior == prior}
             ratios[f"{'prior' if prior else 'no-prior'}:ecdf"] = ecdf_ratio(by_label, budget)
+            for name in by_label:
+                if name.startswith("sao-"):  # the ablation's variants, against the same peers
+                    ratios[f"{'prior' if prior else 'no-prior'}:ecdf {name}"] = ecdf_ratio(by_label, budget, name)
     return {"objective": objective, "settings": problem.settings.describe(), "verify_settings": judged.settings.describe(),
             "variants": summary, "ratios": ratios, "plot": png}
 
@@ -564,13 +567,14 @@ def print_table(result: dict, budget: int, seeds: list[int], foot: str, target_m
               f"{s['own_ms_per_simulation']['median']:.1f} |")
     for name, r in result["ratios"].items():
         prior, what = name.split(":")
-        if what == "ecdf":
+        if what.startswith("ecdf"):
+            who = what[len("ecdf "):] or "sao"
             if r["value"] is None:
-                text = "n/a (sao did not reach the best peer's share within the budget)"
+                text = f"n/a ({who} did not reach the best peer's share within the budget)"
             else:
-                text = (f"{r['value']:.2f}x (sao reached {r['against']}'s share after {budget} walks, "
+                text = (f"{r['value']:.2f}x ({who} reached {r['against']}'s share after {budget} walks, "
                         f"{r['share']:.3f} of (seed, target) pairs, after {r['sao_walks']} walks)")
-            print(f"walks, best peer / sao, every ECDF target at once, {prior}: {text}")
+            print(f"walks, best peer / {who}, every ECDF target at once, {prior}: {text}")
             continue
         if r["value"] is None:
             text = "n/a (sao did not get there within the budget)"
