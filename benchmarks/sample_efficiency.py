@@ -58,6 +58,7 @@ from gaitopt.config import DEFAULT_BUDGET, RunConfig, to_dict, without_later_def
 from gaitopt.errors import InputError
 from gaitopt.executors import make_executor
 from gaitopt.optimizers.minimize import METHODS, minimize
+from gaitopt.problem import ranking
 from gaitopt.problem.problem import GaitProblem
 from gaitopt.storage import RunDatabase
 
@@ -217,7 +218,7 @@ def run_variant(problem: GaitProblem, variant: Variant, seed: int, budget: int, 
             raise SystemExit(f"{directory}: holds a run with other settings; use another --out")
         store.set_info(benchmark_key=key)
         k = int(getattr(problem, "walks_per_evaluation", 1))
-        done = walks(store.rows(), k)
+        done = walks(store.rows())
         timing = info.get("timing", {"wall_s": 0.0, "waited_s": 0.0, "simulations": 0})
         if budget - done >= k:  # another full-cost evaluation still fits
             timed = TimedExecutor(executor)
@@ -229,7 +230,7 @@ def run_variant(problem: GaitProblem, variant: Variant, seed: int, budget: int, 
                 log(f"  {variant.label} seed {seed}: skipped: {exc}")
                 return {"skipped": str(exc)}
             wall = time.perf_counter() - start
-            new = walks(store.rows(), k) - done
+            new = walks(store.rows()) - done
             timing = {"wall_s": timing["wall_s"] + wall, "waited_s": timing["waited_s"] + timed.waited_s,
                       "simulations": timing["simulations"] + new}
             store.set_info(timing=timing)
@@ -300,14 +301,15 @@ def verified(row, directory: Path, judged: GaitProblem, samples: int, log=print)
             "verified_forward_mm": float(report["forward_mm"]["median"])}
 
 
-def row_walks(row, walks_per_evaluation: int = 1) -> int:
-    """Simulations (walks) a finished row cost: as it reports, else the full cost."""
-    return int(row.metrics.get("walks", walks_per_evaluation))
+def row_walks(row) -> int:
+    """Simulations (walks) a finished row cost, as the evaluator's budget counts them (ranking.n_walks:
+    the walks a robust candidate ran before racing stopped it, else one)."""
+    return ranking.n_walks(row.metrics)
 
 
-def walks(rows, walks_per_evaluation: int = 1) -> int:
+def walks(rows) -> int:
     """Simulations (walks) the finished rows cost."""
-    return sum(row_walks(r, walks_per_evaluation) for r in rows if r.status != "running")
+    return sum(row_walks(r) for r in rows if r.status != "running")
 
 
 def forward_mm(row) -> float:
@@ -315,15 +317,15 @@ def forward_mm(row) -> float:
     return float(row.metrics.get("forward_q_mm", row.metrics["forward_mm"]))
 
 
-def best_forward_curve(rows, walks_per_evaluation: int = 1) -> np.ndarray:
+def best_forward_curve(rows) -> np.ndarray:
     """Best feasible Z_f (mm) after each simulation (walk), NaN before the first feasible gait.
 
     A row counts once all its walks are done: at the last of them.
     """
-    curve = np.full(walks(rows, walks_per_evaluation), np.nan)
+    curve = np.full(walks(rows), np.nan)
     best, done = math.nan, 0
     for r in rows:
-        done += row_walks(r, walks_per_evaluation)
+        done += row_walks(r)
         if r.status == "ok" and r.feasible:
             best = forward_mm(r) if math.isnan(best) else max(best, forward_mm(r))
         curve[done - 1] = best
@@ -339,28 +341,28 @@ def first_reaching(curve: np.ndarray, target_mm: float) -> float:
     return float(hits[0] + 1) if hits.size else math.inf
 
 
-def wall_to(rows, n_walk: float, walks_per_evaluation: int = 1) -> float:
+def wall_to(rows, n_walk: float) -> float:
     """Seconds from the run's first admission until the evaluation that completed walk `n_walk` was
     stored (inf when never); from the rows' timestamps, so a run resumed after a stop counts its pause."""
     if not math.isfinite(n_walk) or not rows:
         return math.inf
     done, start = 0, min(r.started_at for r in rows)
     for r in rows:
-        done += row_walks(r, walks_per_evaluation)
+        done += row_walks(r)
         if done >= n_walk:
             return float((r.finished_at or r.started_at) - start)
     return math.inf
 
 
-def run_stats(rows, budget: int, target_mm: float = TARGET_MM, foot: str = "toed", walks_per_evaluation: int = 1) -> dict:
+def run_stats(rows, budget: int, target_mm: float = TARGET_MM, foot: str = "toed") -> dict:
     """first_feasible, to_target (walks, 1-based, inf when never) and the wall time to each (s), best
     feasible Z_f (mm), the share of feasible evaluations, the Z_f curve (one entry per walk)."""
-    curve = best_forward_curve(rows, walks_per_evaluation)
+    curve = best_forward_curve(rows)
     feasible = sum(1 for r in rows if r.status == "ok" and r.feasible)
     first, to_target = first_reaching(curve, -math.inf), first_reaching(curve, target_mm)
     return {"simulations": len(curve), "evaluations": len(rows), "first_feasible": first, "to_target": to_target,
-            "wall_to_first_feasible_s": wall_to(rows, first, walks_per_evaluation),
-            "wall_to_target_s": wall_to(rows, to_target, walks_per_evaluation),
+            "wall_to_first_feasible_s": wall_to(rows, first),
+            "wall_to_target_s": wall_to(rows, to_target),
             "best_forward_mm": float(curve[-1]) if len(curve) else math.nan,
             "feasible_fraction": feasible / max(len(rows), 1), "curve": curve, "budget": budget, "foot": foot}
 
@@ -492,7 +494,6 @@ def run_objective(problem: GaitProblem, judged: GaitProblem, methods: list[str],
                   seeds: list[int], budget: int, executor, out: Path, args, log=print) -> dict:
     """Every variant and seed on one problem (searched as `problem`, final gaits verified as `judged`):
     per-variant summaries, the sao ratios and the ECDF plot."""
-    k = int(getattr(problem, "walks_per_evaluation", 1))
     table: dict = {}
     curves: dict = {}
     for seed in seeds:
@@ -501,7 +502,7 @@ def run_objective(problem: GaitProblem, judged: GaitProblem, methods: list[str],
             if "skipped" in run:
                 table.setdefault(variant, {"skipped": run["skipped"]})
                 continue
-            stats = run_stats(run["rows"], budget, args.target_mm, problem.foot, k)
+            stats = run_stats(run["rows"], budget, args.target_mm, problem.foot)
             result = chosen_design(run["rows"], run["directory"], judged, log)
             stats.update(verified(result, run["directory"], judged, args.verify_samples, log))
             t = run["timing"]
