@@ -8,8 +8,8 @@ see gaitopt/optimizers/initial.py) or not (`no-prior`), or a part of sao switche
 ablation, with the prior, on the first objective only): `sao-no-trust-region`, `sao-no-local`,
 `sao-no-confidence-bound`, `sao-single-network`, `sao-refit-30` (30 epochs for each warm
 refit, half the default's), and one change rather than a removal, `sao-thompson` (the local points
-by Thompson sampling over the ensemble instead of by its lower confidence bound). Each run keeps its database in
-DIR/<foot>/<objective>/<prior|no-prior>/<variant>/seed<S>-budget<B>/run.db: running the command
+by Thompson sampling over the ensemble instead of by its lower confidence bound). Each run keeps
+its database in DIR/<foot>/<objective>/<prior|no-prior>/<variant>/seed<S>-budget<B>/run.db: running the command
 again resumes unfinished runs, only reads finished ones, and reuses each run's verification
 (verify.json beside it). Per variant, median [min - max] over seeds of:
 
