@@ -9,9 +9,9 @@ ablation, with the prior, on the first objective only): `sao-no-trust-region`, `
 `sao-no-confidence-bound`, `sao-single-network`, `sao-refit-30` (30 epochs for each warm
 refit, half the default's), and one change rather than a removal, `sao-thompson` (the local points
 by Thompson sampling over the ensemble instead of by its lower confidence bound). Each run keeps
-its database in DIR/<foot>/<objective>/<prior|no-prior>/<variant>/seed<S>-budget<B>/run.db: running the command
-again resumes unfinished runs, only reads finished ones, and reuses each run's verification
-(verify.json beside it). Per variant, median [min - max] over seeds of:
+its database in DIR/<foot>/<objective>/<prior|no-prior>/<variant>/seed<S>-budget<B>/run.db:
+running the command again resumes unfinished runs, only reads finished ones, and reuses each run's
+verification (verify.json beside it). Per variant, median [min - max] over seeds of:
 
 Every run searches at the search setting (`[search]`, unless --integrator/--timestep say otherwise)
 and its final gait is verified at the verify setting (`[simulation]`), as `gaitopt optimize` does.
