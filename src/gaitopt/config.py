@@ -222,12 +222,12 @@ LATER_DEFAULTS = {"prior_centre": [], "sao.local_choice": "lcb"}
 
 
 def without_later_defaults(d: dict, prefix: str = "") -> dict:
-    """A config (or one of its tables, `prefix` its dotted name) as plain data, without the fields of
-    LATER_DEFAULTS that hold the value they had before they existed."""
+    """A config's plain data (`to_dict`; or one of its tables, `prefix` its dotted name) without the
+    fields of LATER_DEFAULTS that hold the value they had before they existed."""
     out = {}
     for key, value in d.items():
         path = f"{prefix}.{key}" if prefix else key
-        if path in LATER_DEFAULTS and to_dict(value) == LATER_DEFAULTS[path]:
+        if path in LATER_DEFAULTS and value == LATER_DEFAULTS[path]:
             continue
         out[key] = without_later_defaults(value, path) if isinstance(value, dict) else value
     return out
