@@ -11,7 +11,9 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `paper`: the paper's Eq. 16 on the nominal walk, searched at the search setting;
 - `flat`: the default on the flat sole of the same outline (issue 21: toes against a flat sole);
 - `codesign`: the default with the toed foot's parameters designed beside the gait (`--codesign
-  foot`, bounds `[robot.foot]`: issue 21's co-design against the paper's foot at equal walks).
+  foot`, bounds `[robot.foot]`: issue 21's co-design against the paper's foot at equal walks);
+- `lean`: the default with sao's fit made cheaper (64-row gradient steps at every fit, a refit only
+  once a round's worth of new evaluations is in: issue 20's own time per walk).
 
 Per run: nominal Z_f at the verify setting, steps, time in the air, slip, the verified feasible
 rate and median Z_f under `--draws` new perturbations, the weakest factor, and the wall time of the
@@ -41,6 +43,7 @@ CONFIGS = {
     "paper": {"objective": "paper"},
     "flat": {"foot": "flat"},
     "codesign": {"gait.codesign": "foot"},
+    "lean": {"sao.refit_every": 8, "sao.surrogate.minibatch_at_first_fit": False},
 }
 KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_forward_median_mm",
         "cost_of_transport", "rollover_share", "toe_load_share_mean")

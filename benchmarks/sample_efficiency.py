@@ -82,6 +82,9 @@ def ablations(sao) -> dict:
         "sao-refit-30": dataclasses.replace(sao, surrogate=dataclasses.replace(sao.surrogate, refit_epochs=30)),
         # not a part switched off but one changed: local points by Thompson sampling over the ensemble
         "sao-thompson": dataclasses.replace(sao, local_choice="thompson"),
+        # the fit made cheaper: 64-row steps at every fit, and no refit for fewer than a round's new points
+        "sao-lean": dataclasses.replace(sao, refit_every=sao.batch_size,
+                                        surrogate=dataclasses.replace(sao.surrogate, minibatch_at_first_fit=False)),
     }
 
 

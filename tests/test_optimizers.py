@@ -46,7 +46,13 @@ CASES = [
     # sao with its local points by Thompson sampling over the ensemble: the same tolerances
     (sphere, "sao-thompson", 300, 3.0),
     (constrained_linear, "sao-thompson", 250, 4.5),
+    # sao with the cheaper fit (a refit every other round, 64-row steps at each fit): the same tolerances
+    (sphere, "sao-lean", 300, 3.0),
+    (constrained_linear, "sao-lean", 250, 4.5),
 ]
+#: The cheaper fit on the test functions: their rounds are always full, so a refit every 2 rounds.
+LEAN_SAO = replace(FAST_SAO, refit_every=2 * FAST_SAO.batch_size,
+                   surrogate=replace(FAST_SAO.surrogate, minibatch_at_first_fit=False))
 
 
 @pytest.mark.parametrize("function,method,budget,tol", CASES, ids=[f"{c[0].__name__}-{c[1]}" for c in CASES])
@@ -55,6 +61,8 @@ def test_method_finds_known_optimum(function, method, budget, tol):
     options = FAST_SAO if method == "sao" else None
     if method == "sao-thompson":
         method, options = "sao", replace(FAST_SAO, local_choice="thompson")
+    if method == "sao-lean":
+        method, options = "sao", LEAN_SAO
     r = gaitopt.minimize(function, method=method, budget=budget, seed=1, bounds=BOUNDS, options=options)
     assert r.n_walks == budget == len(r.history)
     assert r.fun - optimum <= tol
@@ -165,6 +173,27 @@ def test_sao_ablation_switches_remove_their_part(tmp_path):
     assert np.array_equal(X_single[:n], X[:n]) and not np.allclose(X_single[n:], X[n:])
     thompson, X_thompson = _sao_tags(replace(TINY_SAO, local_choice="thompson"), tmp_path)
     assert "local" in thompson and np.array_equal(X_thompson[:n], X[:n]) and not np.allclose(X_thompson[n:], X[n:])
+
+
+def test_sao_refits_once_refit_every_new_evaluations_are_in(monkeypatch):
+    """With refit_every = 2 rounds of 8 the ensemble is fitted after the initial design and then every
+    other round; with 1, every round. Counted on the real fit (wrapped, not replaced)."""
+    from gaitopt.optimizers.surrogate import MLPEnsemble
+
+    sizes = []
+    real_fit = MLPEnsemble.fit
+
+    def counted(self, X, Y):
+        sizes.append(len(X))
+        return real_fit(self, X, Y)
+
+    monkeypatch.setattr(MLPEnsemble, "fit", counted)
+    budget, n0 = 64, TINY_SAO.min_initial  # 16 initial designs, then 6 rounds of 8
+    gaitopt.minimize(sphere, method="sao", budget=budget, seed=4, bounds=BOUNDS, options=TINY_SAO)
+    assert sizes == list(range(n0, budget, 8))
+    sizes.clear()
+    gaitopt.minimize(sphere, method="sao", budget=budget, seed=4, bounds=BOUNDS, options=replace(TINY_SAO, refit_every=16))
+    assert sizes == list(range(n0, budget, 16))
 
 
 @pytest.mark.parametrize("trust_region", [True, False])

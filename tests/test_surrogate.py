@@ -96,3 +96,17 @@ def test_ctrl_c_during_training_is_passed_on_not_swallowed(monkeypatch):
     X = np.random.default_rng(4).uniform(0.0, 1.0, (20, 2))
     with pytest.raises(KeyboardInterrupt):
         MLPEnsemble(SurrogateOptions(n_models=2, hidden=(8,), first_epochs=5), seed=0).fit(X, known(X))
+
+
+@pytest.mark.parametrize("at_first_fit", [True, False])
+def test_minibatch_is_fixed_at_the_first_fit_or_follows_the_data(at_first_fit):
+    """The robust objective's 20-design initial design: its refits on 100 rows take 20-row steps when
+    the minibatch is fixed at the first fit, and 64-row ones (the option's value) when it follows the data."""
+    options = SurrogateOptions(n_models=2, hidden=(8,), first_epochs=5, refit_epochs=5, minibatch=64,
+                               minibatch_at_first_fit=at_first_fit)
+    X = np.random.default_rng(3).uniform(0.0, 1.0, (100, 2))
+    ensemble = MLPEnsemble(options, seed=0).fit(X[:20], known(X[:20]))
+    assert [m.batch_size for m in ensemble._members] == [20, 20]
+    ensemble.fit(X, known(X))
+    assert [m.batch_size for m in ensemble._members] == ([20, 20] if at_first_fit else [64, 64])
+    assert np.all(np.isfinite(ensemble.predict(X)))

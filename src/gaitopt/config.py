@@ -218,7 +218,8 @@ class RunConfig:
 
 #: Fields added after runs were stored, each with the value that reproduces those runs: at that value
 #: a field is left out of a run's identity, so that the older runs still resume (dotted names).
-LATER_DEFAULTS = {"prior_centre": [], "sao.local_choice": "lcb"}
+LATER_DEFAULTS = {"prior_centre": [], "sao.local_choice": "lcb", "sao.refit_every": 1, "sao.surrogate.minibatch": 64,
+                  "sao.surrogate.minibatch_at_first_fit": True}
 
 
 def without_later_defaults(d: dict, prefix: str = "") -> dict:
@@ -281,6 +282,7 @@ RANGES = {
     "sao.trust_min": (1e-4, 1.0),
     "sao.trust_max": (1e-3, 1.0),
     "sao.kappa": (0.0, 100.0),
+    "sao.refit_every": (1, MAX_BUDGET),
     "sao.de_popsize": (2, 1000),
     "sao.de_maxiter": (1, 100000),
     "sao.surrogate.n_models": (1, 64),
@@ -290,6 +292,7 @@ RANGES = {
     "sao.surrogate.first_epochs": (1, 100000),
     "sao.surrogate.refit_epochs": (1, 100000),
     "sao.surrogate.learning_rate": (1e-6, 1.0),
+    "sao.surrogate.minibatch": (1, 4096),
     "de.popsize": (2, 1000),
     "de.mutation[0]": (0.0, 2.0),
     "de.mutation[1]": (0.0, 2.0),

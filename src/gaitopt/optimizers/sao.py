@@ -81,6 +81,11 @@ class SaoOptions:
     #: after another, each point the best of the cloud by that member alone (Thompson sampling over
     #: the ensemble: the points spread where the members disagree on where the optimum is).
     local_choice: str = "lcb"
+    #: Refit the ensemble once at least this many evaluations have come in since its last fit (1:
+    #: every round). In a racing run's last ~8 full-cost evaluations' worth of walks, a round shrinks
+    #: to the few candidates the budget can still pay for in full, and each would otherwise refit
+    #: the ensemble on all the data for 1-7 new points; those rounds reuse the last fit instead.
+    refit_every: int = 1
     de_popsize: int = 8
     de_maxiter: int = 40
     surrogate: SurrogateOptions = field(default_factory=SurrogateOptions)
@@ -281,12 +286,15 @@ def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, 
         ensemble = MLPEnsemble(options.surrogate, seed=seed)
         round_index = 0
         trust, successes, failures = options.trust_initial, 0, 0
+        fitted_on = 0  # evaluations the ensemble was last fitted on
         while len(seen) < evaluator.evaluation_cap:
             best_before = _best_key(seen.values())
             start = time.perf_counter()
             evaluations = list(seen.values())
-            X = to_unit(problem, np.array([e.x for e in evaluations]))
-            ensemble.fit(X, _responses(problem, evaluations))
+            if options.refit_every <= 1 or not fitted_on or len(evaluations) - fitted_on >= options.refit_every:
+                X = to_unit(problem, np.array([e.x for e in evaluations]))
+                ensemble.fit(X, _responses(problem, evaluations))
+                fitted_on = len(evaluations)
             fitted = time.perf_counter()
             size = min(options.batch_size, evaluator.evaluation_cap - len(seen))
             U, tags = propose_batch(problem, evaluations, ensemble, options, np.random.default_rng([seed, round_index]), size,

@@ -47,6 +47,13 @@ class SurrogateOptions:
     first_epochs: int = 400
     refit_epochs: int = 60
     learning_rate: float = 3e-3
+    #: Rows per gradient step (Adam's minibatch), at most the rows at hand.
+    minibatch: int = 64
+    #: True: the minibatch is fixed at the first fit, min(minibatch, its rows), and kept. The robust
+    #: objective's initial design is only 20 designs (37 full-cost evaluations planned), so every
+    #: later refit then takes 20-row steps: 3x the steps, and the fit's cost, of 64-row ones.
+    #: False: min(minibatch, rows) at each fit. (True reproduces the runs made before this field.)
+    minibatch_at_first_fit: bool = True
 
 
 class MLPEnsemble:
@@ -78,9 +85,12 @@ class MLPEnsemble:
                 self._members.append(MLPRegressor(hidden_layer_sizes=o.hidden, activation=_HIDDEN_ACTIVATION,
                                                   alpha=o.alpha, learning_rate_init=o.learning_rate,
                                                   max_iter=o.first_epochs, random_state=self.seed * 1000 + k,
-                                                  warm_start=True, batch_size=min(64, len(X)), tol=0.0, n_iter_no_change=10**6))
+                                                  warm_start=True, batch_size=min(o.minibatch, len(X)), tol=0.0,
+                                                  n_iter_no_change=10**6))
             else:
                 self._members[k].max_iter = o.refit_epochs
+                if not o.minibatch_at_first_fit:
+                    self._members[k].batch_size = min(o.minibatch, len(X))
             rows = rng.integers(0, len(X), len(X)) if o.n_models > 1 else np.arange(len(X))
             with warnings.catch_warnings(), one_blas_thread():
                 warnings.simplefilter("ignore", ConvergenceWarning)
