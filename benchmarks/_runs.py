@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import statistics
 import time
 from pathlib import Path
 
@@ -11,6 +13,23 @@ from gaitopt.executors.cores import available_cores
 from gaitopt.optimizers import minimize
 from gaitopt.storage import RunDatabase
 from gaitopt.verify import choose_result, verify_design
+
+
+def spread(values) -> str:
+    """median [min - max] of the values given (None left out), 3 significant digits; "-" for none."""
+    values = [v for v in values if v is not None]
+    if not values:
+        return "-"
+    return f"{statistics.median(values):.3g} [{min(values):.3g} - {max(values):.3g}]"
+
+
+def walking_gaits(rows_path) -> list[tuple[int, list]]:
+    """(seed, design vector) of each `walking` run in benchmarks/robust.py's cached rows, by seed."""
+    rows = json.loads(Path(rows_path).read_text())
+    gaits = sorted(((r["seed"], r["x"]) for r in rows.values() if r["config"] == "walking"), key=lambda g: g[0])
+    if not gaits:
+        raise SystemExit(f"{rows_path}: no `walking` rows; run benchmarks/robust.py --configs walking first")
+    return gaits
 
 
 def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, workers, draws: int) -> dict:

@@ -31,10 +31,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 from pathlib import Path
 
-from _runs import optimize_and_verify
+from _runs import optimize_and_verify, spread
 
 CONFIGS = {
     "walking": {},
@@ -47,13 +46,6 @@ CONFIGS = {
 }
 KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_forward_median_mm",
         "cost_of_transport", "rollover_share", "toe_load_share_mean")
-
-
-def spread(values) -> str:
-    values = [v for v in values if v is not None]
-    if not values:
-        return "-"
-    return f"{statistics.median(values):.3g} [{min(values):.3g} - {max(values):.3g}]"
 
 
 def front(directory: Path, config: str, seed: int, budget: int, n: int, draws: int) -> list[dict]:

@@ -27,10 +27,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 from pathlib import Path
 
 import numpy as np
+from _runs import spread, walking_gaits
 
 from gaitopt.config import load_config
 from gaitopt.robot.foot_design import FOOT_NAMES, FOOT_NEUTRAL
@@ -63,13 +63,6 @@ def measure(foot: str, x16, draws: int) -> dict:
     return row
 
 
-def spread(values) -> str:
-    values = [v for v in values if v is not None]
-    if not values:
-        return "-"
-    return f"{statistics.median(values):.3g} [{min(values):.3g} - {max(values):.3g}]"
-
-
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--rows", default="runs/bench-robust/rows.json", help="benchmarks/robust.py's cached rows")
@@ -77,10 +70,7 @@ def main() -> None:
     p.add_argument("--out", default="runs/springs", help="where each measurement is cached")
     p.add_argument("--json", action="store_true")
     args = p.parse_args()
-    rows = json.loads(Path(args.rows).read_text())
-    gaits = sorted(((r["seed"], r["x"]) for r in rows.values() if r["config"] == "walking"), key=lambda g: g[0])
-    if not gaits:
-        raise SystemExit(f"{args.rows}: no `walking` rows; run benchmarks/robust.py --configs walking first")
+    gaits = walking_gaits(args.rows)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cache_path = out / f"springs-d{args.draws}.json"
