@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from gaitopt.config import SEARCH_SETTINGS
 from gaitopt.gait.space import GaitSpace
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.simulation import SimSettings, WalkSimulator, walk_metrics
@@ -47,9 +48,10 @@ def best_of(fn, repeats: int) -> float:
     return min(times)
 
 
-def measure(foot: str, repeats: int) -> dict:
-    """eval_ms, bare_ms, their ratio and the real-time factor of a walk on `foot`."""
-    sim = WalkSimulator(foot)
+def measure(foot: str, repeats: int, settings: SimSettings | None = None) -> dict:
+    """eval_ms, bare_ms, their ratio and the real-time factor of a walk on `foot` (at `settings`,
+    default the verify setting)."""
+    sim = WalkSimulator(foot, settings)
     ctrl = sim.controls(DEFAULT_GAIT)
     data = mujoco.MjData(sim.model)
     state0 = sim.home_state()
@@ -128,6 +130,9 @@ def main() -> None:
         print(f"{r['foot']:6} {r['eval_ms']:16.1f} {r['bare_ms']:16.1f} {r['ratio']:7.3f} {r['real_time_factor']:12.1f}")
     print(f"setting: {rows[0]['settings']}")
     print("targets: ratio <= 1.1, toed walk >= 20x real time (<= 240 ms) on one core")
+    search = measure("toed", args.repeats, SEARCH_SETTINGS)
+    print(f"toed walk at the search setting ({search['settings']}): {search['eval_ms']:.1f} ms "
+          f"(issue 20: an optimizer's own time per walk at most 20 %, {0.2 * search['eval_ms']:.0f} ms, of this)")
 
 
 if __name__ == "__main__":
