@@ -1,4 +1,4 @@
-"""One foot variable swept with the rest of the paper's foot kept: the walking default's gaits on each foot, and re-optimized.
+"""One foot variable swept, the rest of the paper's foot kept: the walking default's gaits on each foot.
 
 Issue 21 items 5 and 3. The paper (section 2.1) gives the big toe 22 of the foot's 78 mm (a ratio
 of 0.28) and says that this ratio walked furthest; it gives the toes torsion springs "to reduce

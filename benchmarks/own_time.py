@@ -50,7 +50,8 @@ def main() -> None:
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in runs:
         print(f"| {r['run']} | {r['evaluations']} | {r['walks']} | {r['batches']} | {r['span_s']:.0f} | "
-              f"{r['walking_s']:.0f} | {r['own_s']:.0f} | {r['walking_ms_per_walk']:.0f} | {r['own_ms_per_walk']:.0f} |")
+              f"{r['walking_s']:.0f} | {r['own_s']:.0f} | {r['walking_ms_per_walk']:.0f} | "
+              f"{r['own_ms_per_walk']:.0f} |")
 
 
 if __name__ == "__main__":

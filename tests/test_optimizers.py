@@ -192,7 +192,8 @@ def test_sao_refits_once_refit_every_new_evaluations_are_in(monkeypatch):
     gaitopt.minimize(sphere, method="sao", budget=budget, seed=4, bounds=BOUNDS, options=TINY_SAO)
     assert sizes == list(range(n0, budget, 8))
     sizes.clear()
-    gaitopt.minimize(sphere, method="sao", budget=budget, seed=4, bounds=BOUNDS, options=replace(TINY_SAO, refit_every=16))
+    every_other = replace(TINY_SAO, refit_every=16)
+    gaitopt.minimize(sphere, method="sao", budget=budget, seed=4, bounds=BOUNDS, options=every_other)
     assert sizes == list(range(n0, budget, 16))
 
 

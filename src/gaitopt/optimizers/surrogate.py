@@ -49,9 +49,9 @@ class SurrogateOptions:
     learning_rate: float = 3e-3
     #: Rows per gradient step (Adam's minibatch), at most the rows at hand.
     minibatch: int = 64
-    #: True: the minibatch is fixed at the first fit, min(minibatch, its rows), and kept. The robust
-    #: objective's initial design is only 20 designs (37 full-cost evaluations planned), so every
-    #: later refit then takes 20-row steps: 3x the steps, and the fit's cost, of 64-row ones.
+    #: True: the minibatch is fixed at the first fit, min(minibatch, its rows), and kept. At 600 walks
+    #: the robust objective plans 37 full-cost evaluations, so its initial design is 20 designs and
+    #: every later refit takes 20-row steps: 3x the steps, and the fit's cost, of 64-row ones.
     #: False: min(minibatch, rows) at each fit. (True reproduces the runs made before this field.)
     minibatch_at_first_fit: bool = True
 
