@@ -3,7 +3,7 @@
 Three configurations of `gaitopt optimize`, each run with sao on the toed foot at the same walk
 budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_runs.py):
 
-- `walking` (the default): walking required, searched at the search setting (implicitfast 2 ms),
+- `walking` (the default): walking required, searched at the search setting (RK4 2.5 ms),
   racing in stages 1/4/16 against the incumbent with fresh draws per batch, the result chosen
   among the top 5 on 15 hold-out draws at the verify setting;
 - `previous` (the default until issue 19): no walking constraints, K = 5 walks (racing after the
@@ -13,7 +13,8 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `codesign`: the default with the toed foot's parameters designed beside the gait (`--codesign
   foot`, bounds `[robot.foot]`: issue 21's co-design against the paper's foot at equal walks);
 - `lean`: the default with sao's fit made cheaper (64-row gradient steps at every fit, a refit only
-  once a round's worth of new evaluations is in: issue 20's own time per walk).
+  once a round's worth of new evaluations is in: issue 20's own time per walk); `lean-refit` and
+  `lean-minibatch` are each of its two changes alone.
 
 Per run: nominal Z_f at the verify setting, steps, time in the air, slip, the verified feasible
 rate and median Z_f under `--draws` new perturbations, the weakest factor, and the wall time of the
@@ -43,6 +44,8 @@ CONFIGS = {
     "flat": {"foot": "flat"},
     "codesign": {"gait.codesign": "foot"},
     "lean": {"sao.refit_every": 8, "sao.surrogate.minibatch_at_first_fit": False},
+    "lean-refit": {"sao.refit_every": 8},
+    "lean-minibatch": {"sao.surrogate.minibatch_at_first_fit": False},
 }
 KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_forward_median_mm",
         "cost_of_transport", "rollover_share", "toe_load_share_mean")
