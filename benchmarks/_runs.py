@@ -68,6 +68,7 @@ def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, work
            "steps": m.get("steps"), "air_fraction": m.get("air_fraction"), "clearance_mm": m.get("clearance_mm"),
            "cost_of_transport": m.get("cost_of_transport"), "rollover_share": m.get("rollover_share"),
            "toe_load_share_mean": m.get("toe_load_share_mean"), "electrical_j": m.get("electrical_j"),
+           "toe_spring_stored_j": m.get("toe_spring_stored_j"), "toe_spring_returned_j": m.get("toe_spring_returned_j"),
            "foot": config.foot,
            "search_settings": problem.describe(), "verify_settings": judged.describe(),
            "x": [float(v) for v in chosen["x"]], "search_s": search_s, "choose_s": choose_s}

@@ -71,23 +71,24 @@ def held_foot(foot: list[float]) -> dict:
     return overrides
 
 
-def walked(foot: list[float], x16, draws: int) -> dict:
-    """The gait x16 on that foot: its nominal walk and verification, verify setting."""
-    problem = load_config(None, held_foot(foot)).problem("verify")
-    x = np.concatenate([np.asarray(x16, dtype=float), foot])
+def walked(overrides: dict, x, draws: int, keys=KEYS) -> dict:
+    """The design vector x under the config `overrides` (a foot among them): its nominal walk and its
+    verification, verify setting."""
+    problem = load_config(None, overrides).problem("verify")
+    x = np.asarray(x, dtype=float)
     m = problem.single_walk().evaluate(x)
     v = verify_design(problem, x, draws=draws, factor_draws=0)
-    row = {k: m.get(k) for k in KEYS if k in m}
+    row = {k: m.get(k) for k in keys if k in m}
     row.update(feasible=bool(m["feasible"]), verified_feasible_rate=v["feasible_rate"],
                verified_forward_median_mm=v["forward_mm"]["median"])
     return row
 
 
-def reoptimized(foot: list[float], seed: int, x16, budget: int, draws: int, workers, directory: Path) -> dict:
-    """A short sao run of `budget` walks on that foot, from the gait x16, chosen and verified."""
-    overrides = {**held_foot(foot), "prior_centre": [*map(float, x16), *foot]}
-    row = optimize_and_verify(directory, overrides, seed, budget, workers, draws)
-    return {k: row.get(k) for k in (*KEYS, "feasible", "search_s", "x")}
+def reoptimized(overrides: dict, x, seed: int, budget: int, draws: int, workers, directory: Path, keys=KEYS) -> dict:
+    """A short sao run of `budget` walks under `overrides`, its prior designs drawn around the design
+    vector x, chosen and verified as `gaitopt optimize` does it."""
+    row = optimize_and_verify(directory, {**overrides, "prior_centre": [*map(float, x)]}, seed, budget, workers, draws)
+    return {k: row.get(k) for k in (*keys, "feasible", "search_s", "x")}
 
 
 def main() -> None:
@@ -122,8 +123,9 @@ def main() -> None:
                 name = f"{args.variable}{value:.5g}-s{seed}"
                 key = f"{kind}-{name}-d{args.draws}" + (f"-b{args.budget}" if kind == "reoptimized" else "")
                 if key not in cache or cache[key].get("gait") != x16:
-                    measured = (walked(foot, x16, args.draws) if kind == "walked" else
-                                reoptimized(foot, seed, x16, args.budget, args.draws, args.workers,
+                    overrides, x = held_foot(foot), [*x16, *foot]
+                    measured = (walked(overrides, x, args.draws) if kind == "walked" else
+                                reoptimized(overrides, x, seed, args.budget, args.draws, args.workers,
                                             out / f"{name}-b{args.budget}"))
                     cache[key] = {"seed": seed, "variable": args.variable, "value": value, "kind": kind, "gait": x16,
                                   **measured}
