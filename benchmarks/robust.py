@@ -14,7 +14,10 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   foot`, bounds `[robot.foot]`: issue 21's co-design against the paper's foot at equal walks);
 - `lean`: the default with sao's fit made cheaper (64-row gradient steps at every fit, a refit only
   once a round's worth of new evaluations is in: issue 20's own time per walk); `lean-refit` and
-  `lean-minibatch` are each of its two changes alone.
+  `lean-minibatch` are each of its two changes alone;
+- `observed`: the default with a candidate stopped by racing scored on what its perturbed walks
+  showed (`[robust] skipped_walks = "observed"`): its walks not run count as its perturbed walks
+  that were run, not as its nominal walk (issue 20's robust target: verified feasibility).
 
 Per run: nominal Z_f at the verify setting, steps, time in the air, slip, the verified feasible
 rate and median Z_f under `--draws` new perturbations, the weakest factor, and the wall time of the
@@ -46,6 +49,7 @@ CONFIGS = {
     "lean": {"sao.refit_every": 8, "sao.surrogate.minibatch_at_first_fit": False},
     "lean-refit": {"sao.refit_every": 8},
     "lean-minibatch": {"sao.surrogate.minibatch_at_first_fit": False},
+    "observed": {"robust.skipped_walks": "observed"},
 }
 KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_forward_median_mm",
         "cost_of_transport", "rollover_share", "toe_load_share_mean")

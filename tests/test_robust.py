@@ -27,6 +27,44 @@ def test_chance_constraint_and_quantile_on_known_cases():
     assert s["n_walks"] == 1 and s["chance_penalty"] == 4.0 and s["walks_feasible_share"] == 0.0
 
 
+def test_a_stopped_candidates_skipped_walks_count_as_its_nominal_or_as_its_perturbed_walks():
+    # Stopped after 4 of 16 walks, one of its 3 perturbed walks failed (P = 3). "nominal": the 12
+    # skipped walks count as the feasible nominal one, so 15 of 16 are feasible and P_chance is 0.
+    p, z = [0.0, 0.0, 3.0, 0.0], [90.0, 80.0, 70.0, 60.0]
+    s = robust_score(p, z, 16, 0.2, 0.8)
+    assert s["chance_penalty"] == 0.0 and s["objective"] == -s["forward_q_mm"] and not s["feasible"]
+    # "observed": they repeat the perturbed walks (0, 3, 0) four times: 3 + 8 = 11 feasible walks of
+    # 16, and the 13 smallest penalties are 11 zeros and two 3s.
+    s = robust_score(p, z, 16, 0.2, 0.8, skipped="observed")
+    assert s["chance_penalty"] == pytest.approx(6.0 / 13.0) and not s["feasible"]
+    assert s["objective"] == pytest.approx(-s["forward_q_mm"] + GAMMA * 6.0 / 13.0)
+    assert s["forward_q_mm"] == robust_score(p, z, 16, 0.2, 0.8)["forward_q_mm"]  # over the walks run
+    # With only the nominal walk run, or every walk, the two agree.
+    for walks in (([2.0], [50.0]), ([0.0, 1.0, 0.0, 0.0, 0.0], [50.0, 40.0, 30.0, 20.0, 10.0])):
+        assert robust_score(*walks, 5, 0.2, 0.8, skipped="observed") == robust_score(*walks, 5, 0.2, 0.8)
+    with pytest.raises(ValueError, match="skipped"):
+        robust_score(p, z, 16, 0.2, 0.8, skipped="optimistic")
+
+
+def test_skipped_walks_reaches_the_problem_and_stays_out_of_old_runs_identity():
+    from dataclasses import replace
+
+    from gaitopt.config import RunConfig, load_config
+    from gaitopt.errors import InputError
+
+    default = RunConfig()
+    assert "skipped_walks" not in default.identity()["robust"]
+    assert "skipped_walks" not in default.problem("search").key()
+    observed = load_config(None, {"robust.skipped_walks": "observed"})
+    assert observed.problem("search").skipped_walks == "observed"
+    assert observed.identity()["robust"]["skipped_walks"] == "observed"
+    assert observed.problem("verify").key()["skipped_walks"] == "observed"
+    with pytest.raises(InputError, match="robust.skipped_walks"):
+        load_config(None, {"robust.skipped_walks": "optimistic"})
+    with pytest.raises(ValueError, match="skipped_walks"):
+        replace(default.problem("search"), skipped_walks="optimistic")
+
+
 @pytest.fixture(scope="module")
 def problem():
     return RobustGaitProblem(foot="flat", stages=(1, 3))

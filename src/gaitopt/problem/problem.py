@@ -343,19 +343,32 @@ class GaitProblem(Problem):
                 "walking": dataclasses.asdict(self.walking) if self.walking else None}
 
 
-def robust_score(penalties, forwards_mm, walks: int, quantile: float, chance: float) -> dict:
-    """The robust score of one design from its walks (pure; walks not run count as its first walk).
+#: How the walks a racing candidate did not run count in its chance constraint (`robust_score`).
+SKIPPED_WALKS = ("nominal", "observed")
+
+
+def robust_score(penalties, forwards_mm, walks: int, quantile: float, chance: float,
+                 skipped: str = "nominal") -> dict:
+    """The robust score of one design from its walks (pure).
 
     penalties, forwards_mm: the P and Z_f of the walks that were run, nominal first. A racing
-    candidate that was stopped has fewer than `walks`; the walks it skipped are taken to be as
-    bad as its nominal walk. Chance constraint: the m = ceil(chance * walks) smallest penalties
-    must be 0; its penalty is their mean (0 exactly when at least m of the walks are feasible,
-    and the nominal P when every walk is). Objective: F = -quantile(Z_f) + GAMMA * P_chance.
-    Feasible: the chance constraint holds and every one of the `walks` was run.
+    candidate that was stopped has fewer than `walks`, and `skipped` says what its skipped walks
+    count as: "nominal", as its nominal walk (feasible when that one is, however many of its
+    perturbed walks failed); "observed", as its perturbed walks that were run, their penalties
+    repeated in turn (so a candidate that failed 1 of its 3 perturbed walks counts 1 in 3 of the
+    skipped ones as failed; with no perturbed walk run, as "nominal"). Chance constraint: the
+    m = ceil(chance * walks) smallest penalties must be 0; its penalty is their mean (0 exactly
+    when at least m of the walks are feasible, and the nominal P when every walk is). Objective:
+    F = -quantile(Z_f) + GAMMA * P_chance, the quantile over the walks run. Feasible: the chance
+    constraint holds and every one of the `walks` was run.
     """
+    if skipped not in SKIPPED_WALKS:
+        raise ValueError(f"skipped: '{skipped}' is not one of {', '.join(SKIPPED_WALKS)}")
     p = np.asarray(penalties, dtype=float)
     z = np.asarray(forwards_mm, dtype=float)
-    full = np.concatenate([p, np.full(walks - len(p), p[0])])
+    left = walks - len(p)
+    fill = np.resize(p[1:], left) if skipped == "observed" and len(p) > 1 else np.full(left, p[0])
+    full = np.concatenate([p, fill])
     m = max(1, math.ceil(chance * walks - 1e-9))
     chance_penalty = float(np.sort(full)[:m].mean())
     forward_q = float(np.quantile(z, quantile, method="inverted_cdf")) if len(z) else 0.0
@@ -421,12 +434,16 @@ class RobustGaitProblem(GaitProblem):
     #: The F to beat (set by the evaluator): a candidate stops when it can no longer reach it.
     incumbent: float = math.inf
     responses: tuple = ROBUST_RESPONSES
+    #: What a stopped candidate's walks not run count as in its score (`robust_score`'s `skipped`).
+    skipped_walks: str = "nominal"
 
     def __post_init__(self):
         super().__post_init__()
         stages = tuple(int(k) for k in self.stages)
         if not stages or stages[0] != 1 or any(b <= a for a, b in zip(stages, stages[1:])):
             raise ValueError(f"stages: {list(self.stages)} must start at 1 and grow (cumulative walks, e.g. 1 4 16)")
+        if self.skipped_walks not in SKIPPED_WALKS:
+            raise ValueError(f"skipped_walks: '{self.skipped_walks}' is not one of {', '.join(SKIPPED_WALKS)}")
         object.__setattr__(self, "stages", stages)
 
     @property
@@ -487,7 +504,7 @@ class RobustGaitProblem(GaitProblem):
         for walks in runs:
             r = walks[0]
             score = robust_score([w["penalty"] for w in walks], [w["forward_mm"] for w in walks],
-                                 self.walks_per_evaluation, self.quantile, self.chance)
+                                 self.walks_per_evaluation, self.quantile, self.chance, self.skipped_walks)
             out.append({**r, "nominal_objective": r["objective"], "nominal_feasible": r["feasible"],
                         "nominal_penalty": r["penalty"], **score,
                         "penalty": score["chance_penalty"], "status": "ok", "wall_s": share,
@@ -516,8 +533,11 @@ class RobustGaitProblem(GaitProblem):
         return penalised_objective(r[:, 0], np.maximum(r[:, 1], 0.0), self.gamma)
 
     def key(self) -> dict:
-        return {**super().key(), "stages": list(self.stages), "robust_quantile": self.quantile,
-                "chance": self.chance, "perturbation_seed": self.perturbation_seed, "fresh_draws": self.fresh_draws}
+        key = {**super().key(), "stages": list(self.stages), "robust_quantile": self.quantile,
+               "chance": self.chance, "perturbation_seed": self.perturbation_seed, "fresh_draws": self.fresh_draws}
+        if self.skipped_walks != "nominal":  # a field added later: stored runs' keys do not hold it
+            key["skipped_walks"] = self.skipped_walks
+        return key
 
 
 def evaluate_task(problem: Problem, x) -> dict:
