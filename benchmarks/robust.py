@@ -17,7 +17,8 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   `lean-minibatch` are each of its two changes alone;
 - `observed`: the default with a candidate stopped by racing scored on what its perturbed walks
   showed (`[robust] skipped_walks = "observed"`): its walks not run count as its perturbed walks
-  that were run, not as its nominal walk (issue 20's robust target: verified feasibility).
+  that were run, not as its nominal walk (issue 20's robust target: verified feasibility; worse
+  than the default in seeds 0-2, BENCHMARKS.md).
 
 Per run: nominal Z_f at the verify setting, steps, time in the air, slip, the verified feasible
 rate and median Z_f under `--draws` new perturbations, the weakest factor, and the wall time of the
