@@ -69,7 +69,8 @@ class RobustOptions:
     holdout_top: int = 5
     holdout_draws: int = 15
     #: What a candidate stopped by racing counts its walks not run as: "nominal" (as its nominal
-    #: walk) or "observed" (as its perturbed walks that were run): problem.robust_score.
+    #: walk) or "observed" (as its perturbed walks that were run): problem.robust_score. "observed"
+    #: was worse in seeds 0-2 of benchmarks/robust.py (BENCHMARKS.md, "The robust objective").
     skipped_walks: str = "nominal"
 
 
