@@ -13,14 +13,14 @@ springs. Each is walked, at the verify setting and under the default problem's c
 
 The stiffness is set through the foot co-design variable `toe_stiffness_scale` (robot.foot_design),
 held at its value by narrow bounds as in benchmarks/foot_sweep.py, so the model is the paper's with
-only the springs changed. Per gait and foot: the nominal walk's
-Z_f, electrical energy (servo work plus copper loss, J), cost of transport, the springs' stored and
-returned energy, and `gaitopt verify`'s feasible rate and median Z_f under `--draws` new
-perturbations. Then medians [min - max] over the gaits per foot, and the change against `paper`
-per gait. A gait tuned for one foot walked on the others asks "does this foot's spring save energy
-for this gait"; with `--budget B` (B > 0) each gait is also re-optimized briefly on each foot (a
-short sao run of B walks, its prior designs drawn around the gait, chosen and verified as
-`gaitopt optimize` does it), which removes the bias towards the foot the gaits were found on.
+only the springs changed. Per gait and foot: the nominal walk's Z_f, electrical energy (servo work
+plus copper loss, J), cost of transport, the springs' stored and returned energy, and `gaitopt
+verify`'s feasible rate and median Z_f under `--draws` new perturbations. Then medians [min - max]
+over the gaits per foot, and the change against `paper` per gait. A gait tuned for one foot walked
+on the others asks "does this foot's spring save energy for this gait"; with `--budget B` (B > 0)
+each gait is also re-optimized briefly on each foot (a short sao run of B walks, its prior designs
+drawn around the gait, chosen and verified as `gaitopt optimize` does it), which removes the bias
+towards the foot the gaits were found on.
 Every measurement is cached in OUT/springs-d<draws>.json, so a stopped run resumes.
 
     python benchmarks/springs.py [--rows runs/bench-robust/rows.json] [--draws 20] [--budget 0] [--workers 2]
@@ -102,6 +102,7 @@ def main() -> None:
             parts = [f"{foot} {100.0 * (r['electrical_j'] / base - 1.0) if base else float('nan'):+.1f} % "
                      f"({r['verified_feasible_rate']:.2f})" for foot, r in mine.items()]
             print(f"{kind}, seed {seed}: " + "; ".join(parts))
+
 
 if __name__ == "__main__":
     main()
