@@ -18,7 +18,7 @@ from gaitopt.storage import RunDatabase
 DIM = 16
 BOUNDS = [(-5.0, 5.0)] * DIM
 HAS_TORCH = importlib.util.find_spec("torch") is not None
-NO_TORCH = pytest.mark.skipif(not HAS_TORCH, reason="optuna-gp needs torch, which is not installed (pip install torch)")
+NO_TORCH = pytest.mark.skipif(not HAS_TORCH, reason="optuna-gp needs torch, which is not installed (pip install 'gaitopt[gp]')")
 #: sao with a small surrogate: these tests check where methods start, not sao's tuned defaults.
 FAST_SAO = SaoOptions(batch_size=8, de_maxiter=10, surrogate=SurrogateOptions(n_models=2, first_epochs=50, refit_epochs=10))
 
@@ -200,7 +200,7 @@ def test_missing_package_is_a_one_line_error_naming_it(method, package, monkeypa
         gaitopt.minimize(sphere, method=method, budget=16, seed=0, bounds=BOUNDS)
     message = str(info.value)
     assert "\n" not in message and method in message and f"'{package}'" in message
-    assert ("pip install torch" if package == "torch" else "pip install 'gaitopt[peers]'") in message
+    assert ("pip install 'gaitopt[gp]'" if package == "torch" else "pip install 'gaitopt[peers]'") in message
 
 
 def test_config_selects_the_peer_options_and_the_prior():

@@ -7,7 +7,8 @@ enqueued in Optuna, suggested in Nevergrad. Samplers are seeded from the run's s
 run, answered from the run database, asks the same designs again and ends at exactly its budget.
 Optuna keeps its trials in memory only: the run database is the record.
 
-The packages are optional (`pip install 'gaitopt[peers]'`); Optuna's GP sampler also needs torch.
+The packages are optional (`pip install 'gaitopt[peers]'`); Optuna's GP sampler also needs torch
+(`pip install 'gaitopt[gp]'`, which adds greenlet for its batched acquisition search).
 A missing one is a one-line InputError.
 """
 
@@ -28,6 +29,7 @@ from .initial import from_unit, planned_evaluations, prior_designs
 from .sao import SaoOptions
 
 PEERS_INSTALL = "pip install 'gaitopt[peers]'"
+GP_INSTALL = "pip install 'gaitopt[gp]'"
 #: Loss told to Nevergrad for a failed simulation (objective inf); Nevergrad clips anything above 5e20.
 FAILED_LOSS = 1e20
 
@@ -96,7 +98,7 @@ def make_optuna_sampler(method: str, seed: int, options):
     optuna = require("optuna", method)
     if method == "optuna-tpe":
         return optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=options.n_startup_trials)
-    require("torch", method, "pip install torch")
+    require("torch", method, GP_INSTALL)
     return optuna.samplers.GPSampler(seed=seed, n_startup_trials=options.n_startup_trials)
 
 
