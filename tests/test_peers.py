@@ -18,7 +18,8 @@ from gaitopt.storage import RunDatabase
 DIM = 16
 BOUNDS = [(-5.0, 5.0)] * DIM
 HAS_TORCH = importlib.util.find_spec("torch") is not None
-NO_TORCH = pytest.mark.skipif(not HAS_TORCH, reason="optuna-gp needs torch, which is not installed (pip install 'gaitopt[gp]')")
+NO_TORCH = pytest.mark.skipif(not HAS_TORCH,
+                              reason="optuna-gp needs torch, which is not installed (pip install 'gaitopt[gp]')")
 #: sao with a small surrogate: these tests check where methods start, not sao's tuned defaults.
 FAST_SAO = SaoOptions(batch_size=8, de_maxiter=10, surrogate=SurrogateOptions(n_models=2, first_epochs=50, refit_epochs=10))
 
