@@ -124,8 +124,9 @@ def test_bad_config_is_one_line_exit_2(tmp_path, name, capsys, monkeypatch):
 
 
 def test_prior_from_centres_every_methods_prior_designs_on_the_given_gait(tmp_path, capsys, monkeypatch):
-    """`--prior-from`: the first design walked is the file's gait clipped into the bounds (then made
-    sole-flat, as every prior design is); the run's config keeps it, a resume with another is refused."""
+    """`--prior-from`: the first design walked is the file's gait clipped into the bounds, as it is
+    (not made sole-flat, as the other prior designs are); the run's config keeps it, a resume with
+    another is refused."""
     import numpy as np
 
     from gaitopt.config import RunConfig
@@ -144,8 +145,9 @@ def test_prior_from_centres_every_methods_prior_designs_on_the_given_gait(tmp_pa
     assert out.returncode == 0, out.stderr
     assert "1 of 16 values lie outside the bounds and are clipped: a1 90.0 ->" in out.stderr
     problem = RunConfig(objective="paper", prior_centre=tuple(x)).problem("search")
-    expected = problem.prior_designs(problem.prior_centre()[None, :])[0]
-    assert problem.prior_centre()[0] == problem.upper[0] and problem.prior_centre()[1:].tolist() == x[1:].tolist()
+    expected = problem.prior_centre()
+    assert not np.allclose(problem.prior_designs(expected[None, :])[0], expected)  # the sole-flat map would move it
+    assert expected[0] == problem.upper[0] and expected[1:].tolist() == x[1:].tolist()
     with RunDatabase.in_directory(tmp_path / "run") as store:
         first = min(store.rows(), key=lambda r: r.seq)
     assert np.allclose(first.x, expected, atol=1e-9)

@@ -219,3 +219,27 @@ def test_sao_bounded_searches_stay_in_the_trust_region_only_when_it_is_on(trust_
     inside = [bool(np.all(np.abs(p - best) <= length / 2 + 1e-12)) for p in bounded]
     assert bounded
     assert all(inside) if trust_region else not any(inside)
+
+
+def test_a_given_prior_centre_is_the_first_design_as_given_and_the_default_one_as_mapped():
+    """A gait given to start from (`prior_centre`, e.g. a found gait whose ankles are not sole-flat) is
+    the first prior design exactly; the other prior designs are made sole-flat. The default centre
+    stays mapped (the map returns the sole-flat default gait to rounding), so stored runs replay."""
+    from gaitopt.config import RunConfig
+    from gaitopt.gait.functions import PARAMETER_NAMES
+    from gaitopt.optimizers.initial import from_unit, prior_designs
+
+    default = RunConfig().problem("search")
+    centre = default.prior_centre()
+    assert not default.prior_centre_is_given
+    first = from_unit(default, prior_designs(default, 37, seed=0))[0]
+    assert np.allclose(first, default.prior_designs(centre[None, :])[0], atol=1e-9)
+    found = centre.copy()
+    found[PARAMETER_NAMES.index("a4")] += 3.0  # an ankle pitch term: the sole-flat map would undo it
+    given = RunConfig(prior_centre=tuple(found)).problem("search")
+    assert given.prior_centre_is_given
+    assert not np.allclose(given.prior_designs(found[None, :])[0], found)
+    designs = from_unit(given, prior_designs(given, 37, seed=0))
+    assert np.allclose(designs[0], found, atol=1e-9)
+    rest = designs[1:]
+    assert np.allclose(given.prior_designs(rest), rest, atol=1e-9)  # the others are sole-flat

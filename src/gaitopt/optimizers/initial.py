@@ -5,7 +5,9 @@ to its own idea of them (the gait problem makes the sole parallel to the pelvis,
 The prior designs of a run are that map applied to a Latin hypercube in a box around the problem's
 prior centre (`problem.prior_centre()`, problem units), the centre itself first; without one,
 around the centre of the bounds (for the gait: the crouch pose with small amplitudes, which
-stands). A problem that requires walking centres its prior on a gait that steps. They are the first
+stands). A centre the user gave (`problem.prior_centre_is_given`: a found gait to go on from, a
+ZMP fit) is walked first exactly as given, not through the map: a found gait's ankles are part of
+what makes it walk, and the sole-flat map would undo them. A problem that requires walking centres its prior on a gait that steps. They are the first
 part of sao's initial design, and every other method is handed the very same designs first:
 
 - de: the first rows of its initial population;
@@ -87,6 +89,8 @@ def initial_design(problem, n: int, seed, prior: bool = True, prior_fraction: fl
     mapping = getattr(problem, "prior_designs", None)
     if mapping is not None:
         near = to_unit(problem, mapping(from_unit(problem, near)))
+        if centre is not None and getattr(problem, "prior_centre_is_given", False):
+            near[0] = centre_u
     return near, fill
 
 

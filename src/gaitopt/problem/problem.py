@@ -265,6 +265,13 @@ class GaitProblem(Problem):
             return None
         return np.clip(self.space.widen(DEFAULT_GAIT), self.lower, self.upper)
 
+    @property
+    def prior_centre_is_given(self) -> bool:
+        """Whether the prior centre is the user's (`prior_centre_x`): optimizers.initial then walks it
+        first as given, not made sole-flat. The default gait is sole-flat already (the map returns it
+        to within 1e-15 deg), and it stays mapped, so that stored runs replay the same designs."""
+        return self.prior_centre_x is not None
+
     def simulator(self) -> WalkSimulator:
         """This process's simulator for the problem's foot, settings, servo model and design space."""
         return simulator_for(self.foot, self.settings, self.servo, self.space)
