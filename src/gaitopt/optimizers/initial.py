@@ -7,8 +7,9 @@ prior centre (`problem.prior_centre()`, problem units), the centre itself first;
 around the centre of the bounds (for the gait: the crouch pose with small amplitudes, which
 stands). A centre the user gave (`problem.prior_centre_is_given`: a found gait to go on from, a
 ZMP fit) is walked first exactly as given, not through the map: a found gait's ankles are part of
-what makes it walk, and the sole-flat map would undo them. A problem that requires walking centres its prior on a gait that steps. They are the first
-part of sao's initial design, and every other method is handed the very same designs first:
+what makes it walk, and the sole-flat map would undo them. A problem that requires walking
+centres its prior on a gait that steps. They are the first part of sao's initial design, and
+every other method is handed the very same designs first:
 
 - de: the first rows of its initial population;
 - cmaes: simulated first; the best becomes the mean and their spread the initial step;
@@ -72,7 +73,8 @@ def initial_design(problem, n: int, seed, prior: bool = True, prior_fraction: fl
 
     The prior part (round(n * prior_fraction) points, none when `prior` is off) is a Latin
     hypercube in a box of side `prior_scale` around the centre, mapped through the problem's
-    `prior_designs` when it has one; the rest is a Latin hypercube over the whole box.
+    `prior_designs` when it has one (all but a centre the user gave, which comes first as it is);
+    the rest is a Latin hypercube over the whole box.
     """
     rng = np.random.default_rng(seed)
     dim = problem.dim
