@@ -18,7 +18,10 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `observed`: the default with a candidate stopped by racing scored on what its perturbed walks
   showed (`[robust] skipped_walks = "observed"`): its walks not run count as its perturbed walks
   that were run, not as its nominal walk (issue 20's robust target: verified feasibility; worse
-  than the default in seeds 0-2, BENCHMARKS.md).
+  than the default in seeds 0-2, BENCHMARKS.md);
+- `single-network`: the default with sao's surrogate one network instead of an ensemble of five
+  (`[sao.surrogate] n_models = 1`: no spread, so no confidence bound to explore by; a fifth of the
+  fit's cost). The paper objective's ablation is where it came from (issue 20's item 3).
 
 Per run: nominal Z_f at the verify setting, steps, time in the air, slip, the verified feasible
 rate and median Z_f under `--draws` new perturbations, the weakest factor, and the wall time of the
@@ -51,6 +54,7 @@ CONFIGS = {
     "lean-refit": {"sao.refit_every": 8},
     "lean-minibatch": {"sao.surrogate.minibatch_at_first_fit": False},
     "observed": {"robust.skipped_walks": "observed"},
+    "single-network": {"sao.surrogate.n_models": 1},
 }
 KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_forward_median_mm",
         "cost_of_transport", "rollover_share", "toe_load_share_mean")
