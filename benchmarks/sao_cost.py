@@ -15,7 +15,7 @@ A setting is worth having if it cuts the fit's cost and keeps the correlation. C
 a search walk (benchmarks/sim_speed.py at the search setting, or the own time sample_efficiency
 prints): the target of issue 20 is sao's own time <= 20 % of a walk.
 
-    python benchmarks/sao_cost.py RUN.db [RUN.db ...] [--settings default,refit30,refit20,members3] [--json]
+    python benchmarks/sao_cost.py RUN.db [RUN.db ...] [--settings default,refit30,refit20,members3,members1] [--json]
 """
 
 from __future__ import annotations
@@ -45,6 +45,7 @@ SETTINGS = {
     "refit30": dataclasses.replace(DEFAULT, refit_epochs=30),
     "refit20": dataclasses.replace(DEFAULT, refit_epochs=20),
     "members3": dataclasses.replace(DEFAULT, n_models=3),
+    "members1": dataclasses.replace(DEFAULT, n_models=1),
 }
 
 
