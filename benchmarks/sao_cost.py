@@ -5,8 +5,8 @@ No walks: the script reads finished sao runs (run databases of benchmarks/sample
 training setting it fits the ensemble as sao does (a first fit on the initial design, then a warm
 refit after every batch) and measures:
 
-- fit and propose CPU seconds per walk (time.process_time, so another job on the machine does not
-  inflate it), at the round sizes the run had; propose is `sao.propose_batch` at the last round;
+- fit and propose CPU seconds per evaluation (one walk on the paper's objective, 1-16 on the
+  robust one; time.process_time, so another job on the machine does not inflate it), at the round sizes the run had; propose is `sao.propose_batch` at the last round;
 - the surrogate's rank correlation (Spearman) between its predicted F and the F the run then
   measured, on the next 48 evaluations after each checkpoint (the designs sao must rank), and
   whether the best of those 48 is among the surrogate's top 8 of them (a batch).
@@ -109,9 +109,9 @@ def main() -> None:
     if args.json:
         print(json.dumps(results))
         return
-    print(f"replay of {len(args.databases)} run(s); CPU ms per walk; Spearman on the next {AHEAD} evaluations "
+    print(f"replay of {len(args.databases)} run(s); CPU ms per evaluation; Spearman on the next {AHEAD} evaluations "
           f"at {', '.join(map(str, CHECKPOINTS))} evaluations; best of them in the surrogate's top 8")
-    print("| setting | fit ms/walk | propose ms/walk | sao ms/walk | last refit ms | median Spearman | best in top 8 |")
+    print("| setting | fit ms | propose ms | sao ms | last refit ms | median Spearman | best in top 8 |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for name, runs in results.items():
         fit = float(np.median([r["fit_ms_per_walk"] for r in runs]))
