@@ -22,6 +22,11 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `single-network`: the default with sao's surrogate one network instead of an ensemble of five
   (`[sao.surrogate] n_models = 1`: no spread, so no confidence bound to explore by; a fifth of the
   fit's cost). The paper objective's ablation is where it came from (issue 20's item 3).
+- `counted`: the default with the chance constraint counting failed walks, each 0.5-1 by how badly it
+  failed (`[robust] chance_measure = "count"`), and a stopped candidate's walks not run failing in
+  the share its walks run failed, the nominal one included (`skipped_walks = "share"`): a candidate
+  whose nominal walk failed by a hair and one whose perturbed walks slid are scored on one footing
+  (issue 20's robust target: verified feasibility).
 
 Per run: nominal Z_f at the verify setting, steps, time in the air, slip, the verified feasible
 rate and median Z_f under `--draws` new perturbations, the weakest factor, and the wall time of the
@@ -55,6 +60,7 @@ CONFIGS = {
     "lean-minibatch": {"sao.surrogate.minibatch_at_first_fit": False},
     "observed": {"robust.skipped_walks": "observed"},
     "single-network": {"sao.surrogate.n_models": 1},
+    "counted": {"robust.skipped_walks": "share", "robust.chance_measure": "count"},
 }
 KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_forward_median_mm",
         "cost_of_transport", "rollover_share", "toe_load_share_mean")

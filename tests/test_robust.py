@@ -46,6 +46,46 @@ def test_a_stopped_candidates_skipped_walks_count_as_its_nominal_or_as_its_pertu
         robust_score(p, z, 16, 0.2, 0.8, skipped="optimistic")
 
 
+def test_the_share_rule_fills_skipped_walks_in_the_share_the_walks_run_failed():
+    # Stopped after 4 of 16 walks, all 3 perturbed walks failed: "nominal" calls it feasible-like
+    # (13 of 16 count feasible, P_chance 0); "share" repeats all 4 walks, so 4 of 16 are feasible and
+    # the 13 smallest penalties are 4 zeros and nine 2s.
+    p, z = [0.0, 2.0, 2.0, 2.0], [90.0, 80.0, 70.0, 60.0]
+    assert robust_score(p, z, 16, 0.2, 0.8)["chance_penalty"] == 0.0
+    s = robust_score(p, z, 16, 0.2, 0.8, skipped="share")
+    assert s["chance_penalty"] == pytest.approx(9 * 2.0 / 13) and not s["feasible"]
+    # A failed nominal walk alone is a share of none: every walk counts as it, as under "nominal".
+    assert robust_score([0.3], [90.0], 16, 0.2, 0.8, skipped="share") == robust_score([0.3], [90.0], 16, 0.2, 0.8)
+    # Every walk run: nothing to fill, the rules agree.
+    walks = ([0.0, 1.0, 0.0, 0.0, 0.0], [50.0, 40.0, 30.0, 20.0, 10.0])
+    assert robust_score(*walks, 5, 0.2, 0.8, skipped="share") == robust_score(*walks, 5, 0.2, 0.8)
+
+
+def test_the_count_measure_weighs_how_many_walks_failed_above_by_how_much():
+    from gaitopt.problem.problem import FAILED_WALK_FLOOR, failed_walk_weight
+
+    w = failed_walk_weight([0.0, 1e-6, 1.0, 1e6])
+    assert w[0] == 0.0 and w[1] == pytest.approx(FAILED_WALK_FLOOR) and w[3] == pytest.approx(1.0)
+    assert w[2] == pytest.approx((FAILED_WALK_FLOOR + 1.0) / 2)  # FAILED_WALK_HALF_P = 1
+    assert np.all(np.diff(failed_walk_weight(np.linspace(0.0, 50.0, 101))) > 0)
+    # A nominal walk failed by a hair (P 0.01) against a nominal walk that held and 3 perturbed walks
+    # of which 2 slid far (P 20): by P the first is far better; counted, the second one is (its
+    # walks fail in a share of 1/2, the first's in all).
+    hair = ([0.01], [100.0])
+    slid = ([0.0, 20.0, 0.0, 20.0], [100.0, 100.0, 100.0, 100.0])
+    by_p = [robust_score(*c, 16, 0.2, 0.8, skipped="share")["objective"] for c in (hair, slid)]
+    counted = [robust_score(*c, 16, 0.2, 0.8, skipped="share", measure="count") for c in (hair, slid)]
+    assert by_p[0] < by_p[1] and counted[1]["objective"] < counted[0]["objective"]
+    assert counted[0]["chance_penalty"] == pytest.approx(float(failed_walk_weight(0.01)))
+    assert counted[1]["chance_penalty"] == pytest.approx(5 * float(failed_walk_weight(20.0)) / 13)
+    # Feasibility does not depend on the measure, and a feasible score is the same under both.
+    for walks in (([0.0, 0.0, 0.0, 7.0, 0.0], [50.0, 40.0, 30.0, 20.0, 10.0]), ([0.0, 3.0, 0.0, 4.0, 0.0], [1.0] * 5)):
+        a, b = robust_score(*walks, 5, 0.2, 0.8), robust_score(*walks, 5, 0.2, 0.8, measure="count")
+        assert a["feasible"] == b["feasible"] and (a == b) == a["feasible"]
+    with pytest.raises(ValueError, match="measure"):
+        robust_score(*hair, 16, 0.2, 0.8, measure="worst")
+
+
 def test_skipped_walks_reaches_the_problem_and_stays_out_of_old_runs_identity():
     from dataclasses import replace
 
@@ -63,6 +103,16 @@ def test_skipped_walks_reaches_the_problem_and_stays_out_of_old_runs_identity():
         load_config(None, {"robust.skipped_walks": "optimistic"})
     with pytest.raises(ValueError, match="skipped_walks"):
         replace(default.problem("search"), skipped_walks="optimistic")
+    assert "chance_measure" not in default.identity()["robust"]
+    assert "chance_measure" not in default.problem("search").key()
+    counted = load_config(None, {"robust.chance_measure": "count", "robust.skipped_walks": "share"})
+    assert counted.problem("search").chance_measure == "count"
+    assert counted.problem("verify").key()["chance_measure"] == "count"
+    assert counted.identity()["robust"]["chance_measure"] == "count"
+    with pytest.raises(InputError, match="robust.chance_measure"):
+        load_config(None, {"robust.chance_measure": "worst"})
+    with pytest.raises(ValueError, match="chance_measure"):
+        replace(default.problem("search"), chance_measure="worst")
 
 
 @pytest.fixture(scope="module")

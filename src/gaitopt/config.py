@@ -24,7 +24,7 @@ from .optimizers.peers import NevergradOptions, OptunaGpOptions, OptunaTpeOption
 from .optimizers.sao import LOCAL_CHOICES, SaoOptions
 from .optimizers.surrogate import SurrogateOptions
 from .problem.defaults import DEFAULT_BOUNDS
-from .problem.problem import SKIPPED_WALKS, WalkingConstraints
+from .problem.problem import CHANCE_MEASURES, SKIPPED_WALKS, WalkingConstraints
 from .robot.model import FOOT_NAMES
 from .robot.foot_design import FOOT_RANGES, FOOT_VARIABLES
 from .robot.parameters import SERVO_RANGES, ServoParams
@@ -69,9 +69,13 @@ class RobustOptions:
     holdout_top: int = 5
     holdout_draws: int = 15
     #: What a candidate stopped by racing counts its walks not run as: "nominal" (as its nominal
-    #: walk) or "observed" (as its perturbed walks that were run): problem.robust_score. "observed"
-    #: was worse in seeds 0-2 of benchmarks/robust.py (BENCHMARKS.md, "The robust objective").
+    #: walk), "observed" (as its perturbed walks that were run) or "share" (as all its walks run, in
+    #: turn): problem.robust_score. "observed" was worse in seeds 0-2 of benchmarks/robust.py
+    #: (BENCHMARKS.md, "The robust objective").
     skipped_walks: str = "nominal"
+    #: What the chance constraint's penalty measures: "penalty" (the mean P of the walks it looks
+    #: at) or "count" (how many of them failed, each 0.5-1 by its P): problem.robust_score.
+    chance_measure: str = "penalty"
 
 
 @dataclass(frozen=True)
@@ -202,7 +206,8 @@ class RunConfig:
             r = self.robust
             return RobustGaitProblem(**common, stages=r.stages, quantile=r.quantile, chance=r.chance,
                                      perturbation_seed=r.perturbation_seed, fresh_draws=r.fresh_draws,
-                                     skipped_walks=r.skipped_walks, walking=self.walking.constraints())
+                                     skipped_walks=r.skipped_walks, chance_measure=r.chance_measure,
+                                     walking=self.walking.constraints())
         return GaitProblem(**common)
 
     def method_options(self):
@@ -223,7 +228,8 @@ class RunConfig:
 #: Fields added after runs were stored, each with the value that reproduces those runs: at that value
 #: a field is left out of a run's identity, so that the older runs still resume (dotted names).
 LATER_DEFAULTS = {"prior_centre": [], "sao.local_choice": "lcb", "sao.refit_every": 1, "sao.surrogate.minibatch": 64,
-                  "sao.surrogate.minibatch_at_first_fit": True, "robust.skipped_walks": "nominal"}
+                  "sao.surrogate.minibatch_at_first_fit": True, "robust.skipped_walks": "nominal",
+                  "robust.chance_measure": "penalty"}
 
 
 def without_later_defaults(d: dict, prefix: str = "") -> dict:
@@ -326,6 +332,7 @@ CHOICES = {
     "gait.codesign": CODESIGNS,
     "sao.local_choice": LOCAL_CHOICES,
     "robust.skipped_walks": SKIPPED_WALKS,
+    "robust.chance_measure": CHANCE_MEASURES,
     "de.strategy": ("best1bin", "rand1bin", "currenttobest1bin", "best2bin", "rand2bin"),
 }
 # The search setting is physics like the verify setting: the same ranges and choices.

@@ -351,11 +351,28 @@ class GaitProblem(Problem):
 
 
 #: How the walks a racing candidate did not run count in its chance constraint (`robust_score`).
-SKIPPED_WALKS = ("nominal", "observed")
+SKIPPED_WALKS = ("nominal", "observed", "share")
+#: What the chance constraint's penalty measures (`robust_score`): "penalty", the mean P of the m
+#: walks it looks at (the constraints' own units); "count", how many of them failed, each failed
+#: walk counting between FAILED_WALK_FLOOR and 1 by its P (`failed_walk_weight`).
+CHANCE_MEASURES = ("penalty", "count")
+#: What a failed walk counts at least under the "count" measure, whatever its P.
+FAILED_WALK_FLOOR = 0.5
+#: The P (the constraints' units) at which a failed walk counts halfway from the floor to 1.
+FAILED_WALK_HALF_P = 1.0
+
+
+def failed_walk_weight(penalties):
+    """What each walk counts in the "count" chance penalty (pure): 0 for a feasible walk (P = 0), and
+    FAILED_WALK_FLOOR + (1 - FAILED_WALK_FLOOR) * P / (P + FAILED_WALK_HALF_P) for a failed one, so a
+    walk that fails by a hair counts 0.5 and one that fails far counts nearly 1; increasing in P."""
+    p = np.asarray(penalties, dtype=float)
+    grade = p / (p + FAILED_WALK_HALF_P)
+    return np.where(p > 0.0, FAILED_WALK_FLOOR + (1.0 - FAILED_WALK_FLOOR) * grade, 0.0)
 
 
 def robust_score(penalties, forwards_mm, walks: int, quantile: float, chance: float,
-                 skipped: str = "nominal") -> dict:
+                 skipped: str = "nominal", measure: str = "penalty") -> dict:
     """The robust score of one design from its walks (pure).
 
     penalties, forwards_mm: the P and Z_f of the walks that were run, nominal first. A racing
@@ -363,21 +380,33 @@ def robust_score(penalties, forwards_mm, walks: int, quantile: float, chance: fl
     count as: "nominal", as its nominal walk (feasible when that one is, however many of its
     perturbed walks failed); "observed", as its perturbed walks that were run, their penalties
     repeated in turn (so a candidate that failed 1 of its 3 perturbed walks counts 1 in 3 of the
-    skipped ones as failed; with no perturbed walk run, as "nominal"). Chance constraint: the
-    m = ceil(chance * walks) smallest penalties must be 0; its penalty is their mean (0 exactly
-    when at least m of the walks are feasible, and the nominal P when every walk is). Objective:
-    F = -quantile(Z_f) + GAMMA * P_chance, the quantile over the walks run. Feasible: the chance
-    constraint holds and every one of the `walks` was run.
+    skipped ones as failed; with no perturbed walk run, as "nominal"); "share", as every walk that
+    was run, the nominal one included, repeated in turn (so the skipped walks fail in the share the
+    walks run failed: a failed nominal walk is a share of none, like a perturbed walk that failed).
+    Chance constraint: the m = ceil(chance * walks) smallest penalties must be 0. Its penalty
+    (`measure`): "penalty", their mean (0 exactly when at least m of the walks are feasible, and the
+    nominal P when every walk is); "count", the mean of their `failed_walk_weight` (a share in
+    [0, 1]: each failed walk among the m counts 0.5-1, so how many failed weighs more than by how
+    much). Objective: F = -quantile(Z_f) + GAMMA * P_chance, the quantile over the walks run.
+    Feasible: the chance constraint holds and every one of the `walks` was run (either measure).
     """
     if skipped not in SKIPPED_WALKS:
         raise ValueError(f"skipped: '{skipped}' is not one of {', '.join(SKIPPED_WALKS)}")
+    if measure not in CHANCE_MEASURES:
+        raise ValueError(f"measure: '{measure}' is not one of {', '.join(CHANCE_MEASURES)}")
     p = np.asarray(penalties, dtype=float)
     z = np.asarray(forwards_mm, dtype=float)
     left = walks - len(p)
-    fill = np.resize(p[1:], left) if skipped == "observed" and len(p) > 1 else np.full(left, p[0])
+    if skipped == "share":
+        fill = np.resize(p, left)
+    elif skipped == "observed" and len(p) > 1:
+        fill = np.resize(p[1:], left)
+    else:
+        fill = np.full(left, p[0])
     full = np.concatenate([p, fill])
     m = max(1, math.ceil(chance * walks - 1e-9))
-    chance_penalty = float(np.sort(full)[:m].mean())
+    looked_at = np.sort(full)[:m]
+    chance_penalty = float((failed_walk_weight(looked_at) if measure == "count" else looked_at).mean())
     forward_q = float(np.quantile(z, quantile, method="inverted_cdf")) if len(z) else 0.0
     return {"forward_q_mm": forward_q, "chance_penalty": chance_penalty,
             "walks_feasible_share": float(np.mean(p == 0.0)) if len(p) else 0.0, "n_walks": int(len(p)),
@@ -443,6 +472,8 @@ class RobustGaitProblem(GaitProblem):
     responses: tuple = ROBUST_RESPONSES
     #: What a stopped candidate's walks not run count as in its score (`robust_score`'s `skipped`).
     skipped_walks: str = "nominal"
+    #: What the chance constraint's penalty measures (`robust_score`'s `measure`).
+    chance_measure: str = "penalty"
 
     def __post_init__(self):
         super().__post_init__()
@@ -451,6 +482,8 @@ class RobustGaitProblem(GaitProblem):
             raise ValueError(f"stages: {list(self.stages)} must start at 1 and grow (cumulative walks, e.g. 1 4 16)")
         if self.skipped_walks not in SKIPPED_WALKS:
             raise ValueError(f"skipped_walks: '{self.skipped_walks}' is not one of {', '.join(SKIPPED_WALKS)}")
+        if self.chance_measure not in CHANCE_MEASURES:
+            raise ValueError(f"chance_measure: '{self.chance_measure}' is not one of {', '.join(CHANCE_MEASURES)}")
         object.__setattr__(self, "stages", stages)
 
     @property
@@ -511,7 +544,8 @@ class RobustGaitProblem(GaitProblem):
         for walks in runs:
             r = walks[0]
             score = robust_score([w["penalty"] for w in walks], [w["forward_mm"] for w in walks],
-                                 self.walks_per_evaluation, self.quantile, self.chance, self.skipped_walks)
+                                 self.walks_per_evaluation, self.quantile, self.chance, self.skipped_walks,
+                                 self.chance_measure)
             out.append({**r, "nominal_objective": r["objective"], "nominal_feasible": r["feasible"],
                         "nominal_penalty": r["penalty"], **score,
                         "penalty": score["chance_penalty"], "status": "ok", "wall_s": share,
@@ -531,7 +565,7 @@ class RobustGaitProblem(GaitProblem):
         for i in range(len(xs)):
             walks = walked[i * len(draws) : (i + 1) * len(draws)]
             out.append({**robust_score([w["penalty"] for w in walks], [w["forward_mm"] for w in walks], len(draws),
-                                       self.quantile, self.chance),
+                                       self.quantile, self.chance, measure=self.chance_measure),
                         "nominal": {k: v for k, v in walks[0].items() if isinstance(v, (int, float, bool, str))}})
         return out
 
@@ -544,6 +578,8 @@ class RobustGaitProblem(GaitProblem):
                "chance": self.chance, "perturbation_seed": self.perturbation_seed, "fresh_draws": self.fresh_draws}
         if self.skipped_walks != "nominal":  # a field added later: stored runs' keys do not hold it
             key["skipped_walks"] = self.skipped_walks
+        if self.chance_measure != "penalty":  # likewise
+            key["chance_measure"] = self.chance_measure
         return key
 
 
