@@ -22,8 +22,8 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `single-network`: the default with sao's surrogate one network instead of an ensemble of five
   (`[sao.surrogate] n_models = 1`: no spread, so no confidence bound to explore by; a fifth of the
   fit's cost). The paper objective's ablation is where it came from (issue 20's item 3).
-- `counted`: the default with the chance constraint counting failed walks, each 0.5-1 by how badly it
-  failed (`[robust] chance_measure = "count"`), and a stopped candidate's walks not run failing in
+- `counted`: the default with the chance constraint counting failed walks, each at a cost of its own
+  beside its P (`[robust] chance_measure = "count"`), and a stopped candidate's walks not run failing in
   the share its walks run failed, the nominal one included (`skipped_walks = "share"`): a candidate
   whose nominal walk failed by a hair and one whose perturbed walks slid are scored on one footing
   (issue 20's robust target: verified feasibility).

@@ -61,23 +61,29 @@ def test_the_share_rule_fills_skipped_walks_in_the_share_the_walks_run_failed():
     assert robust_score(*walks, 5, 0.2, 0.8, skipped="share") == robust_score(*walks, 5, 0.2, 0.8)
 
 
-def test_the_count_measure_weighs_how_many_walks_failed_above_by_how_much():
-    from gaitopt.problem.problem import FAILED_WALK_FLOOR, failed_walk_weight
+def test_the_count_measure_adds_a_cost_per_failed_walk_and_keeps_the_penalty_in_full():
+    from gaitopt.problem.problem import FAILED_WALK_COST, failed_walk_weight
 
-    w = failed_walk_weight([0.0, 1e-6, 1.0, 1e6])
-    assert w[0] == 0.0 and w[1] == pytest.approx(FAILED_WALK_FLOOR) and w[3] == pytest.approx(1.0)
-    assert w[2] == pytest.approx((FAILED_WALK_FLOOR + 1.0) / 2)  # FAILED_WALK_HALF_P = 1
-    assert np.all(np.diff(failed_walk_weight(np.linspace(0.0, 50.0, 101))) > 0)
+    assert list(failed_walk_weight([0.0, 1e-6, 2.0, 400.0])) == pytest.approx(
+        [0.0, FAILED_WALK_COST + 1e-6, FAILED_WALK_COST + 2.0, FAILED_WALK_COST + 400.0])
+    # The count measure is the penalty measure plus the cost times the failed share of the m walks
+    # looked at: unbounded in P, so among walks that all fail the larger P still scores worse.
+    for walks in (([0.0, 3.0, 0.0, 4.0, 0.0], [1.0] * 5), ([400.0], [489.0]), ([1.0], [100.0])):
+        by_p, counted = (robust_score(*walks, 5, 0.2, 0.8, measure=m) for m in ("penalty", "count"))
+        failed = np.sort(np.resize(walks[0], 5) if len(walks[0]) == 1 else walks[0])[:4] > 0
+        assert counted["chance_penalty"] == pytest.approx(by_p["chance_penalty"] + FAILED_WALK_COST * failed.mean())
+    far, near = (robust_score([p], [z], 16, 0.2, 0.8, measure="count") for p, z in ((400.0, 489.0), (1.0, 100.0)))
+    assert near["objective"] < far["objective"]
     # A nominal walk failed by a hair (P 0.01) against a nominal walk that held and 3 perturbed walks
-    # of which 2 slid far (P 20): by P the first is far better; counted, the second one is (its
-    # walks fail in a share of 1/2, the first's in all).
+    # of which one slid far (P 20): by P the first is better; counted, the second (12 of its 16
+    # walks count feasible, against none of the first's).
     hair = ([0.01], [100.0])
-    slid = ([0.0, 20.0, 0.0, 20.0], [100.0, 100.0, 100.0, 100.0])
+    slid = ([0.0, 20.0, 0.0, 0.0], [100.0, 100.0, 100.0, 100.0])
     by_p = [robust_score(*c, 16, 0.2, 0.8, skipped="share")["objective"] for c in (hair, slid)]
     counted = [robust_score(*c, 16, 0.2, 0.8, skipped="share", measure="count") for c in (hair, slid)]
     assert by_p[0] < by_p[1] and counted[1]["objective"] < counted[0]["objective"]
-    assert counted[0]["chance_penalty"] == pytest.approx(float(failed_walk_weight(0.01)))
-    assert counted[1]["chance_penalty"] == pytest.approx(5 * float(failed_walk_weight(20.0)) / 13)
+    assert counted[0]["chance_penalty"] == pytest.approx(0.01 + FAILED_WALK_COST)
+    assert counted[1]["chance_penalty"] == pytest.approx((20.0 + FAILED_WALK_COST) / 13)
     # Feasibility does not depend on the measure, and a feasible score is the same under both.
     for walks in (([0.0, 0.0, 0.0, 7.0, 0.0], [50.0, 40.0, 30.0, 20.0, 10.0]), ([0.0, 3.0, 0.0, 4.0, 0.0], [1.0] * 5)):
         a, b = robust_score(*walks, 5, 0.2, 0.8), robust_score(*walks, 5, 0.2, 0.8, measure="count")

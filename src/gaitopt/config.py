@@ -74,7 +74,7 @@ class RobustOptions:
     #: (BENCHMARKS.md, "The robust objective").
     skipped_walks: str = "nominal"
     #: What the chance constraint's penalty measures: "penalty" (the mean P of the walks it looks
-    #: at) or "count" (how many of them failed, each 0.5-1 by its P): problem.robust_score.
+    #: at) or "count" (the same plus a cost for each of them that failed): problem.robust_score.
     chance_measure: str = "penalty"
 
 

@@ -353,22 +353,21 @@ class GaitProblem(Problem):
 #: How the walks a racing candidate did not run count in its chance constraint (`robust_score`).
 SKIPPED_WALKS = ("nominal", "observed", "share")
 #: What the chance constraint's penalty measures (`robust_score`): "penalty", the mean P of the m
-#: walks it looks at (the constraints' own units); "count", how many of them failed, each failed
-#: walk counting between FAILED_WALK_FLOOR and 1 by its P (`failed_walk_weight`).
+#: walks it looks at (the constraints' own units); "count", the same plus FAILED_WALK_COST for each of
+#: them that failed (`failed_walk_weight`), so how many walks failed weighs beside by how much.
 CHANCE_MEASURES = ("penalty", "count")
-#: What a failed walk counts at least under the "count" measure, whatever its P.
-FAILED_WALK_FLOOR = 0.5
-#: The P (the constraints' units) at which a failed walk counts halfway from the floor to 1.
-FAILED_WALK_HALF_P = 1.0
+#: What each failed walk adds to the "count" measure, in the constraints' units: 10, so one failed
+#: walk of the 13 a robust score looks at costs GAMMA * 10 / 13 = 770 mm of Z_f, more than any gait
+#: walks, while a walk's P still counts in full (the search is still led towards feasibility by P).
+#: A cost that stayed bounded in P was tried first and failed: see BENCHMARKS.md, "The robust objective".
+FAILED_WALK_COST = 10.0
 
 
 def failed_walk_weight(penalties):
-    """What each walk counts in the "count" chance penalty (pure): 0 for a feasible walk (P = 0), and
-    FAILED_WALK_FLOOR + (1 - FAILED_WALK_FLOOR) * P / (P + FAILED_WALK_HALF_P) for a failed one, so a
-    walk that fails by a hair counts 0.5 and one that fails far counts nearly 1; increasing in P."""
+    """What each walk counts in the "count" chance penalty (pure): P + FAILED_WALK_COST for a failed
+    walk (P > 0), 0 for a feasible one; increasing in P, and unbounded like P."""
     p = np.asarray(penalties, dtype=float)
-    grade = p / (p + FAILED_WALK_HALF_P)
-    return np.where(p > 0.0, FAILED_WALK_FLOOR + (1.0 - FAILED_WALK_FLOOR) * grade, 0.0)
+    return np.where(p > 0.0, p + FAILED_WALK_COST, 0.0)
 
 
 def robust_score(penalties, forwards_mm, walks: int, quantile: float, chance: float,
@@ -385,9 +384,10 @@ def robust_score(penalties, forwards_mm, walks: int, quantile: float, chance: fl
     walks run failed: a failed nominal walk is a share of none, like a perturbed walk that failed).
     Chance constraint: the m = ceil(chance * walks) smallest penalties must be 0. Its penalty
     (`measure`): "penalty", their mean (0 exactly when at least m of the walks are feasible, and the
-    nominal P when every walk is); "count", the mean of their `failed_walk_weight` (a share in
-    [0, 1]: each failed walk among the m counts 0.5-1, so how many failed weighs more than by how
-    much). Objective: F = -quantile(Z_f) + GAMMA * P_chance, the quantile over the walks run.
+    nominal P when every walk is); "count", the mean of their `failed_walk_weight` (P plus
+    FAILED_WALK_COST for each failed walk, so a walk that fails by a hair costs about as much as
+    one that fails far, and many walks that fail a little cost more than one that fails a lot).
+    Objective: F = -quantile(Z_f) + GAMMA * P_chance, the quantile over the walks run.
     Feasible: the chance constraint holds and every one of the `walks` was run (either measure).
     """
     if skipped not in SKIPPED_WALKS:
