@@ -385,8 +385,8 @@ def robust_score(penalties, forwards_mm, walks: int, quantile: float, chance: fl
     Chance constraint: the m = ceil(chance * walks) smallest penalties must be 0. Its penalty
     (`measure`): "penalty", their mean (0 exactly when at least m of the walks are feasible, and the
     nominal P when every walk is); "count", the mean of their `failed_walk_weight` (P plus
-    FAILED_WALK_COST for each failed walk, so a walk that fails by a hair costs about as much as
-    one that fails far, and many walks that fail a little cost more than one that fails a lot).
+    FAILED_WALK_COST for each failed walk, so every failed walk costs at least FAILED_WALK_COST and
+    how many walks failed weighs beside by how much).
     Objective: F = -quantile(Z_f) + GAMMA * P_chance, the quantile over the walks run.
     Feasible: the chance constraint holds and every one of the `walks` was run (either measure).
     """
