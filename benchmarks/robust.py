@@ -12,6 +12,10 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `flat`: the default on the flat sole of the same outline (issue 21: toes against a flat sole);
 - `codesign`: the default with the toed foot's parameters designed beside the gait (`--codesign
   foot`, bounds `[robot.foot]`: issue 21's co-design against the paper's foot at equal walks);
+- `codesign-short`: `codesign` with its prior's foot moved to the shortest heel its bounds allow
+  (heel ratio 0.72: a 100 mm foot, the rest the paper's), where the walking gaits found on the
+  paper's foot held 2-4 times as often (BENCHMARKS.md, "The other foot variables, walked"); the
+  same gait, bounds and budget, so only where the co-design starts differs;
 - `lean`: the default with sao's fit made cheaper (64-row gradient steps at every fit, a refit only
   once a round's worth of new evaluations is in: issue 20's own time per walk); `lean-refit` and
   `lean-minibatch` are each of its two changes alone;
@@ -48,6 +52,22 @@ from pathlib import Path
 
 from _runs import optimize_and_verify, spread
 
+#: Where `codesign-short` starts its foot: the shortest heel ratio of the co-design's default bounds.
+SHORT_HEEL_RATIO = 0.72
+
+
+def short_foot_centre() -> list[float]:
+    """The co-design's prior centre (the default gait on the paper's foot, problem.prior_centre) with
+    the heel ratio at SHORT_HEEL_RATIO: the gait's 16 coefficients (deg), then the five foot variables."""
+    from gaitopt.gait.space import GaitSpace
+    from gaitopt.problem.defaults import DEFAULT_GAIT
+
+    space = GaitSpace(codesign="foot")
+    centre = space.widen(DEFAULT_GAIT)
+    centre[space.names.index("heel_ratio")] = SHORT_HEEL_RATIO
+    return [float(v) for v in centre]
+
+
 CONFIGS = {
     "walking": {},
     "previous": {"walking.required": False, "robust.stages": [1, 5], "robust.fresh_draws": False,
@@ -55,6 +75,7 @@ CONFIGS = {
     "paper": {"objective": "paper"},
     "flat": {"foot": "flat"},
     "codesign": {"gait.codesign": "foot"},
+    "codesign-short": {"gait.codesign": "foot", "prior_centre": short_foot_centre()},
     "lean": {"sao.refit_every": 8, "sao.surrogate.minibatch_at_first_fit": False},
     "lean-refit": {"sao.refit_every": 8},
     "lean-minibatch": {"sao.surrogate.minibatch_at_first_fit": False},
