@@ -31,6 +31,11 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   the share its walks run failed, the nominal one included (`skipped_walks = "share"`): a candidate
   whose nominal walk failed by a hair and one whose perturbed walks slid are scored on one footing
   (issue 20's robust target: verified feasibility).
+- `stages-8`: the default with racing's middle stage at 8 walks instead of 4 (`[robust] stages =
+  [1, 8, 16]`): a candidate stopped by racing has shown 7 perturbed walks, not 3. Its 8 walks not
+  run count as its nominal one, and 4 or more failures among the 7 break the chance constraint (of
+  the default's 3, none can: 3 failures of 16 still hold at 0.8). Each candidate that passes its
+  nominal walk costs more (issue 20's robust target: verified feasibility).
 
 Per run: nominal Z_f at the verify setting, steps, time in the air, slip, the verified feasible
 rate and median Z_f under `--draws` new perturbations, the weakest factor, and the wall time of the
@@ -82,6 +87,7 @@ CONFIGS = {
     "observed": {"robust.skipped_walks": "observed"},
     "single-network": {"sao.surrogate.n_models": 1},
     "counted": {"robust.skipped_walks": "share", "robust.chance_measure": "count"},
+    "stages-8": {"robust.stages": [1, 8, 16]},
 }
 KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_forward_median_mm",
         "cost_of_transport", "rollover_share", "toe_load_share_mean")

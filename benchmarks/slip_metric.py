@@ -6,9 +6,10 @@ plate's velocity to the foot's centre of pressure as a rigid body and adds the t
 outline's radius of gyration, both of which grow with the foot's length. This script walks the same
 gait on the paper's foot, on a 100 mm foot (heel ratio 0.72) and on an 88 mm foot (toes 20 mm), and
 measures each walk twice: `slip_mm` from its trajectory, and the contact points' own slip, the
-normal-force-weighted horizontal speed of the material point of each foot body at each of its floor
-contacts, integrated over the walk (a physics step at a time, MuJoCo's mj_contactForce and
-mj_objectVelocity). A difference between feet that both measures show is the floor's.
+normal-force-weighted horizontal speed of the material point of each foot body at each of its sole
+geoms' floor contacts (simulation.settings.sole_floor_geoms), integrated over the walk (a physics
+step at a time, MuJoCo's mj_contactForce and mj_objectVelocity). A difference between feet that
+both measures show is the floor's.
 
     python benchmarks/slip_metric.py [--rows runs/bench-robust/rows.json] [--seeds 1 2]
 """
@@ -25,8 +26,10 @@ import numpy as np
 from gaitopt.config import load_config
 from gaitopt.robot.foot_design import FOOT_NAMES, FOOT_NEUTRAL, foot_params
 from gaitopt.robot.model import robot_params
+from gaitopt.robot.parameters import SIDES
 from gaitopt.simulation.metrics import walk_metrics
 from gaitopt.simulation.rollout import WalkSimulator
+from gaitopt.simulation.settings import sole_floor_geoms
 
 #: The feet compared: the paper's, and the two shorter ones of the sweep (one variable each).
 FEET = {"paper": {}, "heel ratio 0.72": {"heel_ratio": 0.72}, "toes 20 mm": {"toe_length_m": 0.020}}
@@ -34,16 +37,17 @@ FEET = {"paper": {}, "heel ratio 0.72": {"heel_ratio": 0.72}, "toes 20 mm": {"to
 MIN_FORCE_N = 0.5
 
 
-def foot_side(model: mujoco.MjModel, body: int) -> int:
-    """0 for a body of the left foot or leg, 1 for the right, -1 for any other."""
-    while body > 0:
-        name = model.body(body).name
-        if "left" in name:
-            return 0
-        if "right" in name:
-            return 1
-        body = model.body_parentid[body]
-    return -1
+def sole_sides(model: mujoco.MjModel) -> dict[int, int]:
+    """Each sole geom (simulation.settings.sole_floor_geoms, the floor left out) -> 0 on the left foot,
+    1 on the right (robot.parameters.SIDES, the prefix of the geom's name)."""
+    sides = {}
+    for g in sole_floor_geoms(model)[1:]:
+        name = model.geom(g).name
+        side = [i for i, s in enumerate(SIDES) if name.startswith(f"{s}_")]
+        if len(side) != 1:
+            raise SystemExit(f"sole geom '{name}': its name names no side of {SIDES}")
+        sides[g] = side[0]
+    return sides
 
 
 def contact_point_slip_mm(sim: WalkSimulator, x: np.ndarray) -> float:
@@ -52,8 +56,8 @@ def contact_point_slip_mm(sim: WalkSimulator, x: np.ndarray) -> float:
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, sim.home_state(), mujoco.mjtState.mjSTATE_FULLPHYSICS)
     mujoco.mj_forward(model, data)
-    floor = set(np.flatnonzero(model.geom_bodyid == 0))
-    side = [foot_side(model, b) for b in range(model.nbody)]
+    floor = model.geom("floor").id
+    sole = sole_sides(model)
     force6, vel6 = np.zeros(6), np.zeros(6)
     slip_m = 0.0
     for ctrl in sim.controls(x):
@@ -62,15 +66,15 @@ def contact_point_slip_mm(sim: WalkSimulator, x: np.ndarray) -> float:
         speed_force, force = np.zeros(2), np.zeros(2)
         for c in range(data.ncon):
             contact = data.contact[c]
-            geom = contact.geom2 if contact.geom1 in floor else contact.geom1 if contact.geom2 in floor else -1
-            body = model.geom_bodyid[geom] if geom >= 0 else 0
-            if body == 0 or side[body] < 0:
+            geom = contact.geom2 if contact.geom1 == floor else contact.geom1 if contact.geom2 == floor else -1
+            if geom not in sole:
                 continue
+            body, side = model.geom_bodyid[geom], sole[geom]
             mujoco.mj_contactForce(model, data, c, force6)
             mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, body, vel6, 0)
             point_vel = vel6[3:] + np.cross(vel6[:3], contact.pos - data.xpos[body])
-            speed_force[side[body]] += abs(force6[0]) * np.hypot(point_vel[0], point_vel[1])
-            force[side[body]] += abs(force6[0])
+            speed_force[side] += abs(force6[0]) * np.hypot(point_vel[0], point_vel[1])
+            force[side] += abs(force6[0])
         touching = force > MIN_FORCE_N
         slip_m += float(np.sum(speed_force[touching] / force[touching])) * model.opt.timestep
         if not np.isfinite(data.qpos).all():
