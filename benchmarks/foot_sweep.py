@@ -20,10 +20,13 @@ The foot is held by bounds of width 2 x HOLD around each value (the co-design's 
 `--codesign foot`, with every foot variable pinned), so each walk is the co-design's per-walk model
 fields, tested equal to a model compiled from the same foot; at the paper's value the walk is the
 plain toed foot's, bit for bit. Then medians [min - max] over seeds per value and measurement.
+`--verify-seed S` verifies the `walked` gaits on another stream of draws than the runs' own: a foot
+picked on one stream's results is tested on new draws.
 Every measurement is cached in OUT/foot-sweep.json, so a stopped run resumes.
 
     python benchmarks/foot_sweep.py [--rows runs/bench-robust/rows.json] [--variable big_toe_width_ratio]
-        [--values V ...] [--draws 20] [--budget 0] [--workers 2] [--out runs/foot-sweep] [--json]
+        [--values V ...] [--draws 20] [--verify-seed 12345] [--budget 0] [--workers 2] [--out runs/foot-sweep]
+        [--json]
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ from pathlib import Path
 import numpy as np
 from _runs import optimize_and_verify, spread, walking_gaits
 
-from gaitopt.config import load_config
+from gaitopt.config import VerifyOptions, load_config
 from gaitopt.robot.foot_design import FOOT_NAMES, FOOT_NEUTRAL, FOOT_RANGES
 from gaitopt.verify import verify_design
 
@@ -52,6 +55,8 @@ VALUES = {
 #: Half-width of the bounds that hold a foot variable at its value (in the variable's unit): the
 #: co-design's bounds need low < high, and 1e-4 of a ratio is 0.008 mm of the big toe's width.
 HOLD = 1e-4
+#: The verification draws' stream: `gaitopt verify`'s default, which the runs' own verification uses.
+VERIFY_SEED = VerifyOptions.seed
 KEYS = ("forward_mm", "steps", "slip_mm", "electrical_j", "cost_of_transport", "rollover_share",
         "verified_feasible_rate", "verified_forward_median_mm")
 
@@ -71,13 +76,13 @@ def held_foot(foot: list[float]) -> dict:
     return overrides
 
 
-def walked(overrides: dict, x, draws: int, keys=KEYS) -> dict:
+def walked(overrides: dict, x, draws: int, keys=KEYS, verify_seed: int = VERIFY_SEED) -> dict:
     """The design vector x under the config `overrides` (a foot among them): its nominal walk and its
-    verification, verify setting."""
+    verification, verify setting, `draws` draws of the stream `verify_seed`."""
     problem = load_config(None, overrides).problem("verify")
     x = np.asarray(x, dtype=float)
     m = problem.single_walk().evaluate(x)
-    v = verify_design(problem, x, draws=draws, factor_draws=0)
+    v = verify_design(problem, x, draws=draws, seed=verify_seed, factor_draws=0)
     row = {k: m.get(k) for k in keys if k in m}
     row.update(feasible=bool(m["feasible"]), verified_feasible_rate=v["feasible_rate"],
                verified_forward_median_mm=v["forward_mm"]["median"])
@@ -99,6 +104,9 @@ def main() -> None:
     p.add_argument("--values", type=float, nargs="+", default=None,
                    help="its values, in its unit (default: VALUES, the paper's among them)")
     p.add_argument("--draws", type=int, default=20, help="verification draws per gait and foot")
+    p.add_argument("--verify-seed", type=int, default=VERIFY_SEED,
+                   help=f"the stream of the `walked` verification draws; another than the runs' own ({VERIFY_SEED}) tests "
+                        "a foot chosen on those draws on new ones")
     p.add_argument("--budget", type=int, default=0, help="walks of each short re-optimization (0: none)")
     p.add_argument("--workers", default=None)
     p.add_argument("--out", default="runs/foot-sweep", help="where each measurement is cached")
@@ -115,20 +123,25 @@ def main() -> None:
     cache_path = out / "foot-sweep.json"
     cache = json.loads(cache_path.read_text()) if cache_path.exists() else {}
     kinds = ["walked"] + (["reoptimized"] if args.budget > 0 else [])
+    if not 0 <= args.verify_seed < 2**32:
+        p.error(f"verify-seed: {args.verify_seed} outside the allowed range 0..{2**32 - 1}")
+    if args.verify_seed != VERIFY_SEED and args.budget > 0:
+        p.error("verify-seed: applies to the `walked` measurement only; leave --budget at 0 with it")
+    stream = f"-v{args.verify_seed}" if args.verify_seed != VERIFY_SEED else ""
     table = []
     for seed, x16 in gaits:
         for value in values:
             foot = foot_at(args.variable, value)
             for kind in kinds:
                 name = f"{args.variable}{value:.5g}-s{seed}"
-                key = f"{kind}-{name}-d{args.draws}" + (f"-b{args.budget}" if kind == "reoptimized" else "")
+                key = f"{kind}-{name}-d{args.draws}{stream}" + (f"-b{args.budget}" if kind == "reoptimized" else "")
                 if key not in cache or cache[key].get("gait") != x16:
                     overrides, x = held_foot(foot), [*x16, *foot]
-                    measured = (walked(overrides, x, args.draws) if kind == "walked" else
+                    measured = (walked(overrides, x, args.draws, verify_seed=args.verify_seed) if kind == "walked" else
                                 reoptimized(overrides, x, seed, args.budget, args.draws, args.workers,
                                             out / f"{name}-b{args.budget}"))
                     cache[key] = {"seed": seed, "variable": args.variable, "value": value, "kind": kind, "gait": x16,
-                                  **measured}
+                                  "verify_seed": args.verify_seed, **measured}
                     cache_path.write_text(json.dumps(cache, default=float))
                     r = cache[key]
                     print(f"seed {seed} {args.variable} {value:.4g} {kind}: Z_f {r['forward_mm']:.1f} mm, "
@@ -139,7 +152,7 @@ def main() -> None:
                          default=float))
         return
     print(f"\nthe walking default's results (seeds {[s for s, _ in gaits]}) on the paper's foot with {args.variable} "
-          f"changed, verify setting, {args.draws} draws each"
+          f"changed, verify setting, {args.draws} draws each (stream {args.verify_seed})"
           + (f"; re-optimized for {args.budget} walks" if args.budget else ""))
     print(f"| {args.variable} | measurement | " + " | ".join(KEYS) + " |")
     print("|" + " --- |" * (len(KEYS) + 2))
