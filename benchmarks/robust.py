@@ -57,16 +57,17 @@ from pathlib import Path
 
 from _runs import optimize_and_verify, spread
 
-#: Where `codesign-short` starts its foot: the shortest heel ratio of the co-design's default bounds.
-SHORT_HEEL_RATIO = 0.72
+from gaitopt.gait.space import GaitSpace
+from gaitopt.problem.defaults import DEFAULT_GAIT
+from gaitopt.robot.foot_design import FOOT_VARIABLES
+
+#: Where `codesign-short` starts its foot: the low default bound of the co-design's heel ratio (0.72).
+SHORT_HEEL_RATIO = next(bounds[0] for name, _, bounds, _ in FOOT_VARIABLES if name == "heel_ratio")
 
 
 def short_foot_centre() -> list[float]:
     """The co-design's prior centre (the default gait on the paper's foot, problem.prior_centre) with
     the heel ratio at SHORT_HEEL_RATIO: the gait's 16 coefficients (deg), then the five foot variables."""
-    from gaitopt.gait.space import GaitSpace
-    from gaitopt.problem.defaults import DEFAULT_GAIT
-
     space = GaitSpace(codesign="foot")
     centre = space.widen(DEFAULT_GAIT)
     centre[space.names.index("heel_ratio")] = SHORT_HEEL_RATIO
