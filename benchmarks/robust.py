@@ -36,6 +36,9 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   run count as its nominal one, and 4 or more failures among the 7 break the chance constraint (of
   the default's 3, none can: 3 failures of 16 still hold at 0.8). Each candidate that passes its
   nominal walk costs more (issue 20's robust target: verified feasibility).
+- `gyro`: the default with the torso-rate feedback and its four gains designed beside the gait
+  (`--stabilizer gyro`, gait.space): the one change measured to buy robustness under the previous
+  objective (BENCHMARKS.md, "What the search can express"), tried on the robust target.
 
 Per run: nominal Z_f at the verify setting, steps, time in the air, slip, the verified feasible
 rate and median Z_f under `--draws` new perturbations, the weakest factor, and the wall time of the
@@ -89,6 +92,7 @@ CONFIGS = {
     "single-network": {"sao.surrogate.n_models": 1},
     "counted": {"robust.skipped_walks": "share", "robust.chance_measure": "count"},
     "stages-8": {"robust.stages": [1, 8, 16]},
+    "gyro": {"gait.stabilizer": "gyro"},
 }
 KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_forward_median_mm",
         "cost_of_transport", "rollover_share", "toe_load_share_mean")
