@@ -14,8 +14,9 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   foot`, bounds `[robot.foot]`: issue 21's co-design against the paper's foot at equal walks);
 - `codesign-short`: `codesign` with its prior's foot moved to the shortest heel its bounds allow
   (heel ratio 0.72: a 100 mm foot, the rest the paper's), where the walking gaits found on the
-  paper's foot held 2-4 times as often (BENCHMARKS.md, "The other foot variables, walked"); the
-  same gait, bounds and budget, so only where the co-design starts differs;
+  paper's foot held 2-4 times as often on the draws it was picked on (BENCHMARKS.md, "The other foot
+  variables, walked"); the same gait, bounds and budget, so only where the co-design starts differs
+  (+4 % in expected feasible distance against the paper's foot, seeds 0-2: BENCHMARKS.md);
 - `lean`: the default with sao's fit made cheaper (64-row gradient steps at every fit, a refit only
   once a round's worth of new evaluations is in: issue 20's own time per walk); `lean-refit` and
   `lean-minibatch` are each of its two changes alone;
@@ -35,7 +36,8 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   [1, 8, 16]`): a candidate stopped by racing has shown 7 perturbed walks, not 3. Its 8 walks not
   run count as its nominal one, and 4 or more failures among the 7 break the chance constraint (of
   the default's 3, none can: 3 failures of 16 still hold at 0.8). Each candidate that passes its
-  nominal walk costs more (issue 20's robust target: verified feasibility).
+  nominal walk costs more (issue 20's robust target: verified feasibility; worse than the default
+  in seeds 0-2, BENCHMARKS.md).
 - `gyro`: the default with the torso-rate feedback and its four gains designed beside the gait
   (`--stabilizer gyro`, gait.space): the one change measured to buy robustness under the previous
   objective (BENCHMARKS.md, "What the search can express"), tried on the robust target.
