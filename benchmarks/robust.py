@@ -41,6 +41,10 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `gyro`: the default with the torso-rate feedback and its four gains designed beside the gait
   (`--stabilizer gyro`, gait.space): the one change measured to buy robustness under the previous
   objective (BENCHMARKS.md, "What the search can express"), tried on the robust target.
+- `gyro-prior`: `gyro` with its prior designs drawn around the default gait with nonzero gains,
+  `GYRO_PRIOR_GAINS_S`: the mean of the gains that `gyro`'s seeds 0 and 1 found, whose results held
+  on 64-66 % of new draws, where seeds 2 and 3 ended with gains near 0 and held on 16-24 %. Seeds
+  other than 0 and 1 test whether starting there finds the stabilized region every time.
 
 Per run: nominal Z_f at the verify setting, steps, time in the air, slip, the verified feasible
 rate and median Z_f under `--draws` new perturbations, the weakest factor, and the wall time of the
@@ -70,6 +74,19 @@ from gaitopt.robot.foot_design import FOOT_VARIABLES
 SHORT_HEEL_RATIO = next(bounds[0] for name, _, bounds, _ in FOOT_VARIABLES if name == "heel_ratio")
 
 
+#: `gyro-prior`'s gains, s (GYRO_VARIABLES' order: pitch to hip, pitch to ankle, roll to hip, roll
+#: to ankle): the mean, rounded, of the results of `gyro` seeds 0 and 1 (benchmarks/results/
+#: bench-robust-rows.json: -0.0064 / -0.0113, -0.0336 / -0.0257, 0.0047 / -0.0038, 0.0165 / 0.0167).
+GYRO_PRIOR_GAINS_S = (-0.009, -0.030, 0.0, 0.017)
+
+
+def gyro_prior_centre() -> list[float]:
+    """`gyro-prior`'s prior centre: the default gait (deg), then GYRO_PRIOR_GAINS_S (s)."""
+    centre = GaitSpace(stabilizer="gyro").widen(DEFAULT_GAIT)
+    centre[-len(GYRO_PRIOR_GAINS_S):] = GYRO_PRIOR_GAINS_S
+    return [float(v) for v in centre]
+
+
 def short_foot_centre() -> list[float]:
     """The co-design's prior centre (the default gait on the paper's foot, problem.prior_centre) with
     the heel ratio at SHORT_HEEL_RATIO: the gait's 16 coefficients (deg), then the five foot variables."""
@@ -95,6 +112,7 @@ CONFIGS = {
     "counted": {"robust.skipped_walks": "share", "robust.chance_measure": "count"},
     "stages-8": {"robust.stages": [1, 8, 16]},
     "gyro": {"gait.stabilizer": "gyro"},
+    "gyro-prior": {"gait.stabilizer": "gyro", "prior_centre": gyro_prior_centre()},
 }
 KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_forward_median_mm",
         "cost_of_transport", "rollover_share", "toe_load_share_mean")
