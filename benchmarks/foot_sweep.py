@@ -39,12 +39,12 @@ import numpy as np
 from _runs import optimize_and_verify, spread, walking_gaits
 
 from gaitopt.config import VerifyOptions, load_config
-from gaitopt.robot.foot_design import FOOT_NAMES, FOOT_NEUTRAL, FOOT_RANGES
+from gaitopt.robot.foot_design import FOOT_NEUTRAL, FOOT_RANGES, FOOT_VARIABLE_NAMES
 from gaitopt.verify import verify_design
 
 #: The values swept by default, per variable; each list holds the paper's value (the co-design's
 #: neutral one: a big-toe ratio of 22 / 78, springs x1), so the sweep walks the paper's foot too.
-NEUTRAL = dict(zip(FOOT_NAMES, FOOT_NEUTRAL))
+NEUTRAL = dict(zip(FOOT_VARIABLE_NAMES, FOOT_NEUTRAL))
 VALUES = {
     "big_toe_width_ratio": (0.15, 0.22, NEUTRAL["big_toe_width_ratio"], 0.35, 0.45),
     "toe_stiffness_scale": (0.0, 1.0, 4.0),
@@ -63,14 +63,14 @@ KEYS = ("forward_mm", "steps", "slip_mm", "electrical_j", "cost_of_transport", "
 
 def foot_at(variable: str, value: float) -> list[float]:
     """The paper's foot with `variable` at `value`: the five co-design values."""
-    return [float(value) if name == variable else v for name, v in zip(FOOT_NAMES, FOOT_NEUTRAL)]
+    return [float(value) if name == variable else v for name, v in zip(FOOT_VARIABLE_NAMES, FOOT_NEUTRAL)]
 
 
 def held_foot(foot: list[float]) -> dict:
     """Config overrides that co-design the foot with every variable held at its value in `foot`. A
     bound may not pass FOOT_RANGES: at 0 (free toes) the springs' bound is [0, 2 HOLD]."""
     overrides = {"gait.codesign": "foot"}
-    for name, v in zip(FOOT_NAMES, foot):
+    for name, v in zip(FOOT_VARIABLE_NAMES, foot):
         lo = min(max(v - HOLD, FOOT_RANGES[name][0]), FOOT_RANGES[name][1] - 2 * HOLD)
         overrides[f"robot.foot.{name}"] = [lo, lo + 2 * HOLD]
     return overrides
@@ -99,7 +99,7 @@ def reoptimized(overrides: dict, x, seed: int, budget: int, draws: int, workers,
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--rows", default="runs/bench-robust/rows.json", help="benchmarks/robust.py's cached rows")
-    p.add_argument("--variable", choices=FOOT_NAMES, default="big_toe_width_ratio",
+    p.add_argument("--variable", choices=FOOT_VARIABLE_NAMES, default="big_toe_width_ratio",
                    help="the foot variable swept (docs/codesign.md), the others at the paper's values")
     p.add_argument("--values", type=float, nargs="+", default=None,
                    help="its values, in its unit (default: VALUES, the paper's among them)")

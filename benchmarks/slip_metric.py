@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 
 from gaitopt.config import load_config
-from gaitopt.robot.foot_design import FOOT_NAMES, FOOT_NEUTRAL, foot_params
+from gaitopt.robot.foot_design import FOOT_NEUTRAL, FOOT_VARIABLE_NAMES, foot_params
 from gaitopt.robot.model import robot_params
 from gaitopt.robot.parameters import SIDES
 from gaitopt.simulation.metrics import walk_metrics
@@ -94,8 +94,8 @@ def main() -> None:
     for seed in args.seeds:
         x = np.asarray(rows[f"walking-b600-s{seed}-d50"]["x"], dtype=float)
         for name, change in FEET.items():
-            values = {**dict(zip(FOOT_NAMES, FOOT_NEUTRAL)), **change}
-            params = dataclasses.replace(robot_params("toed"), foot=foot_params([values[n] for n in FOOT_NAMES]))
+            values = {**dict(zip(FOOT_VARIABLE_NAMES, FOOT_NEUTRAL)), **change}
+            params = dataclasses.replace(robot_params("toed"), foot=foot_params([values[n] for n in FOOT_VARIABLE_NAMES]))
             sim = WalkSimulator("toed", settings=settings, params=params)
             m = walk_metrics(sim.walk(x))
             print(f"| {seed} | {name} | {params.foot.length_m * 1e3:.0f} | {m['forward_mm']:.1f} | {m['slip_mm']:.1f} "

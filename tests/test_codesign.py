@@ -18,8 +18,8 @@ from gaitopt.gait.params_io import gait_space_of, load_params, save_params
 from gaitopt.gait.space import PAPER_SPACE, GaitSpace
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.robot import RobotParams, load_model
-from gaitopt.robot.foot_design import (FOOT_NAMES, FOOT_NEUTRAL, FOOT_RANGES, FOOT_VARIABLES, describe_foot, foot_params,
-                                       foot_values)
+from gaitopt.robot.foot_design import (FOOT_NEUTRAL, FOOT_RANGES, FOOT_VARIABLE_NAMES, FOOT_VARIABLES, describe_foot,
+                                       foot_params, foot_values)
 from gaitopt.robot.foot_fields import FOOT_MODEL_FIELDS, FootFields
 from gaitopt.robot.parameters import toed_foot
 from gaitopt.simulation.metrics import walk_metrics
@@ -79,7 +79,7 @@ def test_neutral_foot_is_the_papers(simulator):
         # The bounding boxes of the toes' capsules pass a rotation: equal to its rounding (1e-18 m).
         atol = 1e-17 if name == "bvh_aabb" else 0.0
         np.testing.assert_allclose(fields[name], getattr(simulator.model, name), rtol=0, atol=atol, err_msg=name)
-    assert CODESIGN.names[-5:] == FOOT_NAMES and CODESIGN.units[-5:] == ("-", "m", "-", "-", "-")
+    assert CODESIGN.names[-5:] == FOOT_VARIABLE_NAMES and CODESIGN.units[-5:] == ("-", "m", "-", "-", "-")
 
 
 def test_codesigned_walk_is_the_compiled_models_walk(simulator):
@@ -114,7 +114,7 @@ def test_best_json_round_trips_its_foot(tmp_path):
     assert space == CODESIGN and np.array_equal(x, y)
     assert space.foot_params(y) == foot_params(FEET[0])
     assert data["foot_params"] == describe_foot(foot_params(FEET[0]))  # JSON keeps a float exactly
-    assert data["names"][-5:] == list(FOOT_NAMES)
+    assert data["names"][-5:] == list(FOOT_VARIABLE_NAMES)
 
 
 def test_commands_walk_a_best_json_on_its_foot(tmp_path):
@@ -142,8 +142,8 @@ def test_config_codesign_bounds_and_errors():
     config = load_config(overrides={"gait.codesign": "foot", "robot.foot.toe_length_m": [0.025, 0.035]})
     b = config.bounds_array()
     assert b.shape == (21, 2)
-    assert tuple(b[16 + FOOT_NAMES.index("toe_length_m")]) == (0.025, 0.035)
-    assert tuple(b[16 + FOOT_NAMES.index("heel_ratio")]) == FOOT_VARIABLES[2][2]
+    assert tuple(b[16 + FOOT_VARIABLE_NAMES.index("toe_length_m")]) == (0.025, 0.035)
+    assert tuple(b[16 + FOOT_VARIABLE_NAMES.index("heel_ratio")]) == FOOT_VARIABLES[2][2]
     problem = config.problem("search")
     assert problem.space.codesign == "foot" and problem.bounds.shape == (21, 2)
     with pytest.raises(InputError, match=r"robot\.foot\.heel_ratio\[0\] = 0.3 is outside the allowed range 0.5\.\.0.9"):

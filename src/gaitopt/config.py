@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, check_number, read_user_toml
+from .errors import InputError, check_choice, check_number, read_user_toml
 from .gait.functions import PARAMETER_NAMES
 from .gait.space import (CLEARANCE_VARIABLES, CODESIGNS, CYCLE_VARIABLES, GYRO_VARIABLES, PAPER_SPACE, STABILIZERS,
                          GaitSpace)
@@ -30,6 +30,7 @@ from .robot.foot_design import FOOT_RANGES, FOOT_VARIABLES
 from .robot.parameters import SERVO_RANGES, ServoParams
 from .simulation.settings import CONES, INTEGRATORS, JACOBIANS, SOLVERS, SimSettings
 from .simulation.settings import RANGES as SIM_RANGES
+from .verify import VERIFY_DRAWS, VERIFY_SEED
 
 #: Default walk budget of `gaitopt optimize` (chosen so the demo fits in minutes on 2 cores).
 DEFAULT_BUDGET = 600
@@ -46,8 +47,8 @@ class VerifyOptions:
     """Verification of the best gait: perturbed re-simulations drawn with a fixed seed."""
 
     #: Perturbed walks, one per draw of simulation.perturbations' distribution.
-    draws: int = 50
-    seed: int = 12345
+    draws: int = VERIFY_DRAWS
+    seed: int = VERIFY_SEED
 
 
 @dataclass(frozen=True)
@@ -195,8 +196,7 @@ class RunConfig:
         `search` one."""
         from .problem.problem import GaitProblem, RobustGaitProblem
 
-        if setting not in ("verify", "search"):
-            raise ValueError(f"setting: '{setting}' is not one of verify, search")
+        check_choice("setting", setting, ("verify", "search"))
         b = self.bounds_array()
         physics = self.simulation if setting == "verify" else self.search
         common = dict(foot=self.foot, settings=physics, servo=self.servo, space=self.gait,

@@ -1,6 +1,7 @@
 """The one error type for bad user input (the CLI prints its message on one line and exits 2), and
 the checks every user file's values go through: reading a file or a TOML file, and one number
-(`check_number`: the run config's tables, params files, robot files and servo.toml alike).
+(`check_number`: the run config's tables, params files, robot files and servo.toml alike) and one
+choice among named ones (`check_choice`).
 """
 
 import math
@@ -38,6 +39,15 @@ def parse_user_toml(text: str, path, field: str) -> dict:
 def read_user_toml(path, field: str) -> dict:
     """A TOML file a user named, as a dict; every failure is an InputError naming `field`."""
     return parse_user_toml(read_user_file(path, field), path, field)
+
+
+def check_choice(field: str, value, choices):
+    """`value` when it is one of `choices`, else an InputError of one line naming `field`, the value
+    and the choices (a string value in quotes)."""
+    if value not in choices:
+        shown = f"'{value}'" if isinstance(value, str) else value
+        raise InputError(f"{field}: {shown} is not one of {', '.join(map(str, choices))}")
+    return value
 
 
 def _bound(v: float) -> str:

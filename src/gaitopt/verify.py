@@ -42,6 +42,12 @@ from .storage.rundb import design_hash
 from .storage.walk_file import read_walk, write_walk
 from .version import __version__
 
+#: Perturbed walks of a verification (one per draw), the seed of their draws, and the draws of each
+#: one-factor check: the defaults of `gaitopt verify`, `[verify]` and the functions below.
+VERIFY_DRAWS = 50
+VERIFY_SEED = 12345
+VERIFY_FACTOR_DRAWS = 10
+
 #: A gait is robust when at least this fraction of perturbed walks is feasible.
 ROBUST_RATE = 0.8
 #: Allowed change when the time step is halved or the contact model swapped: forward mm, lateral mm, yaw deg.
@@ -127,8 +133,8 @@ def skipped_factors(problem: GaitProblem) -> dict:
     return {} if problem.space.design_noise_applies else {"design": FRAMES_SKIP_DESIGN}
 
 
-def verify_design(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, factor_draws: int = 10,
-                  progress=None) -> dict:
+def verify_design(problem: GaitProblem, x, draws: int = VERIFY_DRAWS, seed: int = VERIFY_SEED,
+                  factor_draws: int = VERIFY_FACTOR_DRAWS, progress=None) -> dict:
     """Re-simulate x (problem units, deg) under the checks of the module docstring; a JSON-ready report.
 
     `problem` gives the walk: foot, physics (the verify setting), servo model, design space and
@@ -138,8 +144,8 @@ def verify_design(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, f
     return verification(problem, x, draws, seed, factor_draws, progress)[0]
 
 
-def verification(problem: GaitProblem, x, draws: int = 50, seed: int = 12345, factor_draws: int = 10,
-                 progress=None) -> tuple[dict, Trajectory]:
+def verification(problem: GaitProblem, x, draws: int = VERIFY_DRAWS, seed: int = VERIFY_SEED,
+                 factor_draws: int = VERIFY_FACTOR_DRAWS, progress=None) -> tuple[dict, Trajectory]:
     """(verify_design's report, the trajectory of its nominal walk): the same walks, the nominal one kept."""
     problem = problem.single_walk()
     settings = problem.settings

@@ -10,11 +10,13 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
-from .common import (FEET, add_gait_arguments, add_progress_argument, check_out_dir, foot_line, foot_summary,
+from ..robot.model import FOOT_NAMES
+from .common import (add_gait_arguments, add_progress_argument, check_out_dir, foot_line, foot_summary,
                      frames_verify_path, load_gait, parse_number, print_json, progress_bar, servo_overrides,
                      shows_progress, with_prior_from, write_json)
 from ..optimizers.minimize import METHODS
 from ..problem.ranking import total_walks
+from ..verify import VERIFY_DRAWS, VERIFY_FACTOR_DRAWS, VERIFY_SEED
 
 #: The paper's optimum (section 4): X_f, Z_f, R_f in mm, mm, deg.
 PAPER = {"lateral_mm": 0.044, "forward_mm": 177.96, "yaw_deg": 1.203, "com_height_mm": None}
@@ -28,7 +30,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=str, default=None)
     p.add_argument("--workers", type=str, default=None, help="N processes, 'serial' or 'threads:N' (default: the cores)")
     p.add_argument("--scheduler", type=str, default=None, help="Dask: local:N or tcp://HOST:PORT")
-    p.add_argument("--foot", choices=FEET, default=None)
+    p.add_argument("--foot", choices=FOOT_NAMES, default=None)
     p.add_argument("--config", metavar="FILE.toml", default=None)
     p.add_argument("--max-slip", type=str, default=None, metavar="MM", help="slip constraint, mm (0: off)")
     p.add_argument("--objective", choices=("robust", "paper"), default=None,
@@ -59,10 +61,11 @@ def register(sub) -> None:
 
     p = sub.add_parser("verify", help="re-simulate a gait at dt/2, under the other contact model and perturbations")
     add_gait_arguments(p)
-    p.add_argument("--draws", type=str, default="50", help="perturbed walks, one per draw (default 50)")
-    p.add_argument("--seed", type=str, default="12345", help="seed of the perturbations")
-    p.add_argument("--factor-draws", type=str, default="10",
-                   help="draws of each one-factor check (at most --draws; default 10)")
+    p.add_argument("--draws", type=str, default=str(VERIFY_DRAWS),
+                   help=f"perturbed walks, one per draw (default {VERIFY_DRAWS})")
+    p.add_argument("--seed", type=str, default=str(VERIFY_SEED), help="seed of the perturbations")
+    p.add_argument("--factor-draws", type=str, default=str(VERIFY_FACTOR_DRAWS),
+                   help=f"draws of each one-factor check (at most --draws; default {VERIFY_FACTOR_DRAWS})")
     p.add_argument("--json", action="store_true", help="one JSON object")
     add_progress_argument(p)
     p.set_defaults(func=cmd_verify)

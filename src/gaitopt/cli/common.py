@@ -13,10 +13,9 @@ import os
 import sys
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, check_choice
 from ..jsonable import dumps
-
-FEET = ("toed", "flat")
+from ..robot.model import FOOT_NAMES
 
 
 def print_json(obj: dict) -> None:
@@ -86,7 +85,7 @@ def add_gait_arguments(p, run_dir_optional: bool = True) -> None:
                    help="the best design of this run (directory)")
     p.add_argument("--params", metavar="FILE", help="JSON or TOML file with key x (16 numbers, deg, and a widened space's extras)")
     add_frames_argument(p)
-    p.add_argument("--foot", choices=FEET, default=None,
+    p.add_argument("--foot", choices=FOOT_NAMES, default=None,
                    help="default: the run's, params or frames file's foot, else toed")
     p.add_argument("--config", metavar="FILE.toml", default=None,
                    help="simulate under this file's [simulation] settings")
@@ -118,9 +117,7 @@ def load_frames(args):
     if getattr(args, "run_dir", None) or getattr(args, "params", None):
         raise InputError("source: give one of RUN_DIR, --params FILE or --frames FILE")
     gait = read_frames(path)
-    foot = getattr(args, "foot", None) or gait.foot or "toed"
-    if foot not in FEET:
-        raise InputError(f"foot: '{foot}' is not one of {', '.join(FEET)}")
+    foot = check_choice("foot", getattr(args, "foot", None) or gait.foot or "toed", FOOT_NAMES)
     changes = {"foot": foot, "space": gait, "lower": (), "upper": ()}
     if getattr(args, "config", None):
         changes["settings"] = load_config(args.config).simulation
@@ -177,9 +174,7 @@ def load_gait(args, allow_default: bool = True):
     changes = {}
     if getattr(args, "config", None):
         changes["settings"] = load_config(args.config).simulation
-    foot = getattr(args, "foot", None) or data.get("foot") or config.foot
-    if foot not in FEET:
-        raise InputError(f"foot: '{foot}' is not one of {', '.join(FEET)}")
+    foot = check_choice("foot", getattr(args, "foot", None) or data.get("foot") or config.foot, FOOT_NAMES)
     changes["foot"] = foot
     servo = load_servo(args)
     if servo is not None:

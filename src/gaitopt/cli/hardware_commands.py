@@ -30,8 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from .common import FEET, add_frames_argument, foot_line, parse_number
+from ..errors import InputError, check_choice
+from ..hardware.krs import FILE_FORMATS, SAMPLE_MODES
+from ..robot.model import FOOT_NAMES
+from .common import add_frames_argument, foot_line, parse_number
 
 
 def register(sub) -> None:
@@ -40,13 +42,13 @@ def register(sub) -> None:
     p.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="export RUN_DIR/best.json")
     p.add_argument("--params", metavar="FILE", help="JSON or TOML file with key x (16 numbers, deg)")
     add_frames_argument(p)
-    p.add_argument("--foot", choices=FEET, default=None, help="default: the params or frames file's foot, else toed")
+    p.add_argument("--foot", choices=FOOT_NAMES, default=None, help="default: the params or frames file's foot, else toed")
     p.add_argument("--robot", metavar="FILE", help="robot file read over the packaged KHR-3HV one (IDs, trims, limits)")
     p.add_argument("--period-ms", default=None, help="servo period, ms (2..100, default 20; --frames: its frame_s)")
-    p.add_argument("--sample", choices=("middle", "start"), default=None,
+    p.add_argument("--sample", choices=SAMPLE_MODES, default=None,
                    help="take each frame's command at the middle (default) or the start of its period "
                         "(--frames: start, the frames as they are)")
-    p.add_argument("--format", choices=("csv", "json"), default=None, help="default: from -o's suffix, else csv")
+    p.add_argument("--format", choices=FILE_FORMATS, default=None, help="default: from -o's suffix, else csv")
     p.add_argument("-o", "--output", required=True, metavar="FILE", help="frames file to write")
     p.set_defaults(func=cmd_export)
 
@@ -135,8 +137,7 @@ def cmd_export(args) -> int:
         space = gait_space_of(data)
         period_s = parse_number("period-ms", args.period_ms or "20", float, 2, 100, " ms") / 1e3
         sample = args.sample or "middle"
-    if foot not in FEET:
-        raise InputError(f"foot: '{foot}' is not one of {', '.join(FEET)}")
+    check_choice("foot", foot, FOOT_NAMES)
     if space.codesign == "foot" and foot != "toed":
         raise InputError(f"foot: the design co-designs the toed foot (space.codesign = foot); '{foot}' does not apply")
     robot = krs.load_robot(args.robot)
@@ -184,8 +185,7 @@ def cmd_play(args) -> int:
         player.dry_run(frames, speed=speed, ramp_speed_deg_s=ramp_speed, limits=limits)
         return 0
     baud = parse_number("baud", args.baud, int)
-    if baud not in ics.ICS_BAUDRATES:
-        raise InputError(f"baud: {baud} is not one of {', '.join(map(str, ics.ICS_BAUDRATES))}")
+    check_choice("baud", baud, ics.ICS_BAUDRATES)
     timeout_s = parse_number("timeout-ms", args.timeout_ms, float, 1, 5000, " ms") / 1e3
     devices = player.parse_ports(args.port, frames)
     buses, opened = {}, {}

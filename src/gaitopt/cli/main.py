@@ -10,7 +10,8 @@ import argparse
 import sys
 
 from ..errors import InputError
-from .common import FEET, add_gait_arguments, foot_line, foot_summary, load_gait, print_json
+from ..robot.model import FOOT_NAMES
+from .common import add_gait_arguments, foot_line, foot_summary, load_gait, print_json
 
 
 class _Parser(argparse.ArgumentParser):
@@ -89,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("model", help="print the robot model's facts")
-    p.add_argument("--foot", choices=FEET, default="toed")
+    p.add_argument("--foot", choices=FOOT_NAMES, default="toed")
     p.add_argument("--json", action="store_true", help="one JSON object")
     p.add_argument("--write-mjcf", metavar="DIR", help="also write the robot and scene MJCF files into DIR")
     p.add_argument("--write-urdf", metavar="DIR", help="also write the robot's URDF (trunk and sole frames) into DIR")

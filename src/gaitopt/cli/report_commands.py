@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import (FEET, add_frames_argument, add_gait_arguments, add_progress_argument, frames_verify_path,
+from ..robot.model import FOOT_NAMES
+from .common import (add_frames_argument, add_gait_arguments, add_progress_argument, frames_verify_path,
                      load_gait, parse_number, progress_bar, shows_progress)
 
 
@@ -22,7 +23,7 @@ def register(sub) -> None:
     p.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="a run directory (run.db), or a folder of run directories")
     p.add_argument("--params", metavar="FILE", help="instead: the page of one design (a params file)")
     add_frames_argument(p)
-    p.add_argument("--foot", choices=FEET, default=None, help="--params/--frames: default the file's foot, else toed")
+    p.add_argument("--foot", choices=FOOT_NAMES, default=None, help="--params/--frames: default the file's foot, else toed")
     p.add_argument("--config", metavar="FILE.toml", default=None, help="--params/--frames: simulate under this "
                                                                       "file's [simulation] settings")
     p.add_argument("--servo", metavar="SERVO.toml", default=None, help="servo model from `gaitopt sysid`")

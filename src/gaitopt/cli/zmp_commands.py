@@ -14,7 +14,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import FEET, check_out_dir, parse_number, print_json, write_json
+from ..robot.model import FOOT_NAMES
+from .common import check_out_dir, parse_number, print_json, write_json
 
 #: Flag -> (ZmpParams field, type, unit for the help).
 _FLAGS = {
@@ -39,7 +40,7 @@ def register(sub) -> None:
         low, high, _ = ZmpParams.RANGES[name]
         p.add_argument(flag, dest=name, default=None, metavar=unit.split()[0].upper() if unit[0].isalpha() else "N",
                        help=f"{name} ({unit}; {low:g}..{high:g}, default {getattr(defaults, name):g})")
-    p.add_argument("--foot", choices=FEET, default="toed")
+    p.add_argument("--foot", choices=FOOT_NAMES, default="toed")
     p.add_argument("--json", action="store_true", help="one JSON object")
     p.add_argument("-o", "--out", metavar="DIR", default=None,
                    help="write DIR/zmp_walk.json (the joint frames) and DIR/zmp_fit.json (a params file of the fit)")

@@ -43,8 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, read_user_file
-from ..robot.parameters import servo_joint_names
+from ..errors import InputError, check_choice, read_user_file
+from ..robot.parameters import FOOT_VARIANTS, servo_joint_names
 from .functions import CYCLE_S, LEG_COMMAND_NAMES, WALK_S, smooth_step
 
 #: Time to return to the home pose after the last frame, s (then the robot stands still until 4.8 s).
@@ -249,8 +249,8 @@ def _checked(data: dict, source: str) -> dict:
             raise InputError(f"times_s: frame {k} is at {times[k]:.6g} s, not {expected[k]:.6g} s "
                              f"(frames must be uniform at frame_s = {frame_s:g} s)")
     foot = data.get("foot")
-    if foot is not None and foot not in ("toed", "flat"):
-        raise InputError(f"foot: '{foot}' is not one of toed, flat")
+    if foot is not None:
+        check_choice("foot", foot, tuple(FOOT_VARIANTS))
     params = data.get("params") or {}
     if not isinstance(params, dict):
         raise InputError("params: expected a table (the plan's parameters, e.g. cycle_s)")

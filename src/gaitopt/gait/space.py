@@ -29,6 +29,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..errors import check_choice
 from ..robot.foot_design import FOOT_VARIABLES, foot_params
 from ..robot.parameters import FootParams
 from .functions import CYCLE_S, LEG_COMMAND_NAMES, PARAMETER_NAMES, leg_commands
@@ -73,10 +74,8 @@ class GaitSpace:
     label = "gait space"
 
     def __post_init__(self):
-        if self.stabilizer not in STABILIZERS:
-            raise ValueError(f"stabilizer: '{self.stabilizer}' is not one of {', '.join(STABILIZERS)}")
-        if self.codesign not in CODESIGNS:
-            raise ValueError(f"codesign: '{self.codesign}' is not one of {', '.join(CODESIGNS)}")
+        check_choice("stabilizer", self.stabilizer, STABILIZERS)
+        check_choice("codesign", self.codesign, CODESIGNS)
 
     def _extras(self) -> tuple:
         return ((CLEARANCE_VARIABLES if self.clearance else ()) + (CYCLE_VARIABLES if self.free_cycle else ())

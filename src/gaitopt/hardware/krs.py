@@ -61,7 +61,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, check_number, read_user_file, read_user_toml
+from ..errors import InputError, check_choice, check_number, read_user_file, read_user_toml
 from ..gait.functions import JOIN_S, WALK_S
 from ..gait.space import PAPER_SPACE, GaitSpace
 from ..robot.mjcf import fixed_pose_deg
@@ -86,6 +86,8 @@ DEFAULT_PERIOD_S = 0.020
 #: Allowed servo periods, s.
 PERIOD_RANGE_S = (0.002, 0.100)
 SAMPLE_MODES = ("middle", "start")
+#: The file formats frames are written in (`write_frames`).
+FILE_FORMATS = ("csv", "json")
 FRAMES_FORMAT = "gaitopt-krs-frames"
 CSV_COLUMNS = ("frame", "time_s", "joint", "bus", "id", "units", "deg")
 #: The servo's no-load speed, deg/s (KRS-2552RHV: 60 deg in 0.14 s): no frame may ask for more.
@@ -323,8 +325,7 @@ def walk_frames(x, robot: RobotFile | None = None, period_s: float = DEFAULT_PER
     """The whole walk of design x (in `space`; the paper's 16 numbers, deg) as frames for every servo."""
     robot = robot or load_robot()
     period_s = check_period(period_s)
-    if sample not in SAMPLE_MODES:
-        raise InputError(f"sample: '{sample}' is not one of {', '.join(SAMPLE_MODES)}")
+    check_choice("sample", sample, SAMPLE_MODES)
     t = frame_times(period_s)
     t_sample = t + (period_s / 2 if sample == "middle" else 0.0)
     deg = walk_joint_deg(x, t_sample, foot, join_s, space)
@@ -572,8 +573,7 @@ def write_frames(path: str | Path, frames: Frames, fmt: str | None = None) -> Pa
     """Write frames as CSV or JSON (`fmt`, else from the suffix, else CSV), atomically."""
     path = Path(path)
     fmt = fmt or ("json" if path.suffix.lower() == ".json" else "csv")
-    if fmt not in ("csv", "json"):
-        raise InputError(f"format: '{fmt}' is not one of csv, json")
+    check_choice("format", fmt, FILE_FORMATS)
     text = frames_to_csv(frames) if fmt == "csv" else frames_to_json(frames)
     tmp = path.with_name(path.name + ".tmp")
     try:

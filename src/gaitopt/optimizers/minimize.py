@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import check_choice
 from ..executors import SerialExecutor
 from ..problem import ranking
 from ..problem.problem import FunctionProblem, Problem
@@ -54,8 +55,7 @@ def minimize(problem, method: str = "sao", budget: int = 200, seed: int = 0, exe
     `prior` offers the problem's prior designs (if it has any) to the method first, the same
     designs for every method (optimizers/initial.py); False starts every method blind.
     """
-    if method not in METHODS:
-        raise ValueError(f"method: '{method}' is not one of {', '.join(METHODS)}")
+    check_choice("method", method, METHODS)
     if not isinstance(budget, (int, np.integer)) or budget < 1:
         raise ValueError(f"budget: {budget!r} must be a whole number >= 1")
     if not isinstance(problem, Problem):

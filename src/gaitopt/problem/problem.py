@@ -41,6 +41,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..errors import check_choice
 from ..gait.space import PAPER_SPACE, GaitSpace
 from ..robot.model import robot_params
 from ..robot.parameters import ServoParams
@@ -390,10 +391,8 @@ def robust_score(penalties, forwards_mm, walks: int, quantile: float, chance: fl
     Objective: F = -quantile(Z_f) + GAMMA * P_chance, the quantile over the walks run.
     Feasible: the chance constraint holds and every one of the `walks` was run (either measure).
     """
-    if skipped not in SKIPPED_WALKS:
-        raise ValueError(f"skipped: '{skipped}' is not one of {', '.join(SKIPPED_WALKS)}")
-    if measure not in CHANCE_MEASURES:
-        raise ValueError(f"measure: '{measure}' is not one of {', '.join(CHANCE_MEASURES)}")
+    check_choice("skipped", skipped, SKIPPED_WALKS)
+    check_choice("measure", measure, CHANCE_MEASURES)
     p = np.asarray(penalties, dtype=float)
     z = np.asarray(forwards_mm, dtype=float)
     left = walks - len(p)
@@ -480,10 +479,8 @@ class RobustGaitProblem(GaitProblem):
         stages = tuple(int(k) for k in self.stages)
         if not stages or stages[0] != 1 or any(b <= a for a, b in zip(stages, stages[1:])):
             raise ValueError(f"stages: {list(self.stages)} must start at 1 and grow (cumulative walks, e.g. 1 4 16)")
-        if self.skipped_walks not in SKIPPED_WALKS:
-            raise ValueError(f"skipped_walks: '{self.skipped_walks}' is not one of {', '.join(SKIPPED_WALKS)}")
-        if self.chance_measure not in CHANCE_MEASURES:
-            raise ValueError(f"chance_measure: '{self.chance_measure}' is not one of {', '.join(CHANCE_MEASURES)}")
+        check_choice("skipped_walks", self.skipped_walks, SKIPPED_WALKS)
+        check_choice("chance_measure", self.chance_measure, CHANCE_MEASURES)
         object.__setattr__(self, "stages", stages)
 
     @property

@@ -22,7 +22,7 @@ import tempfile
 import threading
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, check_choice
 from ._render import (  # noqa: F401  (re-exported: the rendering API lives in _render)
     DEFAULT_FPS,
     DEFAULT_HEIGHT,
@@ -57,8 +57,7 @@ def check_video_options(width: int, height: int, fps: float, duration_s: float |
         raise InputError(f"fps: {fps} is outside the allowed range 1..120")
     if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
         raise InputError(f"duration: {duration_s} is not allowed (a positive number of seconds)")
-    if view not in VIEWS:
-        raise InputError(f"view: '{view}' is not one of {', '.join(VIEWS)}")
+    check_choice("view", view, VIEWS)
 
 
 def _run_child(job: dict, env: dict, timeout_s: float, progress) -> tuple[int, str, str]:

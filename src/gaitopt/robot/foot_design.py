@@ -59,7 +59,8 @@ FOOT_RANGES = {
     "ankle_position_ratio": (0.05, 0.85),
     "toe_stiffness_scale": (0.0, 20.0),
 }
-FOOT_NAMES = tuple(v[0] for v in FOOT_VARIABLES)
+#: The foot variables' names and neutral values (the paper's foot), in FOOT_VARIABLES' order.
+FOOT_VARIABLE_NAMES = tuple(v[0] for v in FOOT_VARIABLES)
 FOOT_NEUTRAL = tuple(v[3] for v in FOOT_VARIABLES)
 
 
@@ -68,8 +69,9 @@ def foot_params(values, base: FootParams = _PAPER) -> FootParams:
     range, damping) unchanged. ValueError naming the variable when a value is outside FOOT_RANGES."""
     values = [float(v) for v in values]
     if len(values) != len(FOOT_VARIABLES):
-        raise ValueError(f"foot: expected {len(FOOT_VARIABLES)} values ({' '.join(FOOT_NAMES)}), got {len(values)}")
-    for name, v in zip(FOOT_NAMES, values):
+        raise ValueError(f"foot: expected {len(FOOT_VARIABLES)} values ({' '.join(FOOT_VARIABLE_NAMES)}), "
+                         f"got {len(values)}")
+    for name, v in zip(FOOT_VARIABLE_NAMES, values):
         lo, hi = FOOT_RANGES[name]
         if not (math.isfinite(v) and lo <= v <= hi):
             raise ValueError(f"foot: {name} = {v} is outside the allowed range [{lo}, {hi}]")

@@ -10,6 +10,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from ..errors import check_choice
 from . import mjcf
 from .parameters import FOOT_VARIANTS, FootParams, RobotParams
 
@@ -18,8 +19,7 @@ FOOT_NAMES = tuple(FOOT_VARIANTS)
 
 def robot_params(foot: str = "toed") -> RobotParams:
     """Default KHR-3HV parameters with the named foot ('toed' or 'flat')."""
-    if foot not in FOOT_VARIANTS:
-        raise ValueError(f"foot: '{foot}' is not one of {', '.join(FOOT_NAMES)}")
+    check_choice("foot", foot, FOOT_NAMES)
     return RobotParams(foot=FOOT_VARIANTS[foot]())
 
 

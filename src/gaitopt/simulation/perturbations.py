@@ -37,6 +37,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from ..errors import check_choice
 from .settings import check_range
 
 
@@ -138,8 +139,7 @@ def draw_perturbations(n: int, nbody: int, nu: int, seed: int,
 
 def only_factor(p: Perturbation, factor: str) -> Perturbation:
     """The part of a joint draw that belongs to one factor; everything else nominal."""
-    if factor not in FACTORS:
-        raise ValueError(f"factor: '{factor}' is not one of {', '.join(FACTORS)}")
+    check_choice("factor", factor, FACTORS)
     keep = FACTORS[factor]
     return replace(NOMINAL, **{f.name: getattr(p, f.name) for f in fields(p) if f.name in keep})
 

@@ -40,6 +40,7 @@ from dataclasses import dataclass, replace
 
 import mujoco
 
+from ..errors import check_choice
 from ..gait.functions import JOIN_S, WALK_S
 from ..robot.parameters import FLOOR_FRICTION, TORSIONAL_FRICTION_M
 
@@ -122,8 +123,7 @@ class SimSettings:
 
     def __post_init__(self):
         for name, table in (("integrator", INTEGRATORS), ("cone", CONES), ("solver", SOLVERS), ("jacobian", JACOBIANS)):
-            if getattr(self, name) not in table:
-                raise ValueError(f"{name}: '{getattr(self, name)}' is not one of {', '.join(table)}")
+            check_choice(name, getattr(self, name), table)
         check_range("timestep_s", self.timestep_s, "s")
         ratio = self.sample_s / self.timestep_s
         if abs(ratio - round(ratio)) > 1e-6:
@@ -132,8 +132,7 @@ class SimSettings:
         check_range("torsional_friction_m", self.torsional_friction_m, "m")
         check_range("command_period_s", self.command_period_s, "s")
         check_range("impratio", self.impratio)
-        if self.condim not in CONDIMS:
-            raise ValueError(f"condim: {self.condim} is not one of {', '.join(map(str, CONDIMS))}")
+        check_choice("condim", self.condim, CONDIMS)
         if len(self.solref) != 2 or len(self.solimp) != 5:
             raise ValueError("solref/solimp: expected 2 and 5 numbers")
         # Tuples from TOML arrive as lists: keep the dataclass hashable.
