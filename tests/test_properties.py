@@ -10,7 +10,11 @@ from hypothesis import strategies as st
 
 from gaitopt.config import RunConfig, RANGES, load_config
 from gaitopt.errors import InputError
+from gaitopt.gait.space import CODESIGNS, STABILIZERS, GaitSpace
 from gaitopt.problem import DEFAULT_BOUNDS, GaitProblem
+from gaitopt.problem.problem import SKIPPED_WALKS, robust_score
+from gaitopt.robot.model import FOOT_NAMES, robot_params
+from gaitopt.simulation.settings import CONES, INTEGRATORS, SimSettings
 
 PROBLEM = GaitProblem("toed")
 LOW, HIGH = DEFAULT_BOUNDS[:, 0], DEFAULT_BOUNDS[:, 1]
@@ -113,3 +117,28 @@ def _flatten(d, prefix=""):
         else:
             out[key] = v
     return out
+
+
+#: Choice fields checked by errors.check_choice: (field, its choices, a call that sets it).
+CHOICE_FIELDS = [
+    ("integrator", INTEGRATORS, lambda v: SimSettings(integrator=v)),
+    ("cone", CONES, lambda v: SimSettings(cone=v)),
+    ("stabilizer", STABILIZERS, lambda v: GaitSpace(stabilizer=v)),
+    ("codesign", CODESIGNS, lambda v: GaitSpace(codesign=v)),
+    ("foot", FOOT_NAMES, robot_params),
+    ("skipped", SKIPPED_WALKS, lambda v: robust_score([0.0], [100.0], 1, 0.5, 0.8, skipped=v)),
+]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from(CHOICE_FIELDS), st.text(max_size=8))
+def test_a_choice_outside_its_choices_is_one_line_naming_them(field, value):
+    name, choices, make = field
+    if value in choices:
+        make(value)  # every allowed value is accepted
+        return
+    with pytest.raises(InputError) as err:
+        make(value)
+    message = str(err.value)
+    assert "\n" not in message and message.startswith(f"{name}: {value!r} is not one of ")
+    assert message.endswith(", ".join(choices))

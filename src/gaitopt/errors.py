@@ -43,9 +43,9 @@ def read_user_toml(path, field: str) -> dict:
 
 def check_choice(field: str, value, choices):
     """`value` when it is one of `choices`, else an InputError of one line naming `field`, the value
-    and the choices (a string value in quotes)."""
+    and the choices (a string value quoted as Python writes it, so the message stays one line)."""
     if value not in choices:
-        shown = f"'{value}'" if isinstance(value, str) else value
+        shown = repr(value) if isinstance(value, str) else value
         raise InputError(f"{field}: {shown} is not one of {', '.join(map(str, choices))}")
     return value
 
