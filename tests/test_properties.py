@@ -13,7 +13,8 @@ from gaitopt.errors import InputError
 from gaitopt.gait.space import CODESIGNS, STABILIZERS, GaitSpace
 from gaitopt.problem import DEFAULT_BOUNDS, GaitProblem
 from gaitopt.problem.problem import SKIPPED_WALKS, robust_score
-from gaitopt.robot.model import FOOT_NAMES, robot_params
+from gaitopt.robot.model import robot_params
+from gaitopt.robot.parameters import FOOT_NAMES
 from gaitopt.simulation.settings import CONES, INTEGRATORS, SimSettings
 
 PROBLEM = GaitProblem("toed")

@@ -25,9 +25,8 @@ from .optimizers.sao import LOCAL_CHOICES, SaoOptions
 from .optimizers.surrogate import SurrogateOptions
 from .problem.defaults import DEFAULT_BOUNDS
 from .problem.problem import CHANCE_MEASURES, SKIPPED_WALKS, WalkingConstraints
-from .robot.model import FOOT_NAMES
 from .robot.foot_design import FOOT_RANGES, FOOT_VARIABLES
-from .robot.parameters import SERVO_RANGES, ServoParams
+from .robot.parameters import FOOT_NAMES, SERVO_RANGES, ServoParams
 from .simulation.settings import CONES, INTEGRATORS, JACOBIANS, SOLVERS, SimSettings
 from .simulation.settings import RANGES as SIM_RANGES
 from .verify import VERIFY_DRAWS, VERIFY_SEED

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
-from ..robot.model import FOOT_NAMES
+from ..robot.parameters import FOOT_NAMES
 from .common import (add_gait_arguments, add_progress_argument, check_out_dir, foot_line, foot_summary,
                      frames_verify_path, load_gait, parse_number, print_json, progress_bar, servo_overrides,
                      shows_progress, with_prior_from, write_json)

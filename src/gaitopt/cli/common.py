@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ..errors import InputError, check_choice
 from ..jsonable import dumps
-from ..robot.model import FOOT_NAMES
+from ..robot.parameters import FOOT_NAMES
 
 
 def print_json(obj: dict) -> None:

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import InputError, check_choice
 from ..hardware.krs import FILE_FORMATS, SAMPLE_MODES
-from ..robot.model import FOOT_NAMES
+from ..robot.parameters import FOOT_NAMES
 from .common import add_frames_argument, foot_line, parse_number
 
 

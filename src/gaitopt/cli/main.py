@@ -10,7 +10,7 @@ import argparse
 import sys
 
 from ..errors import InputError
-from ..robot.model import FOOT_NAMES
+from ..robot.parameters import FOOT_NAMES
 from .common import add_gait_arguments, foot_line, foot_summary, load_gait, print_json
 
 

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from ..robot.model import FOOT_NAMES
+from ..robot.parameters import FOOT_NAMES
 from .common import (add_frames_argument, add_gait_arguments, add_progress_argument, frames_verify_path,
                      load_gait, parse_number, progress_bar, shows_progress)
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..robot.model import FOOT_NAMES
+from ..robot.parameters import FOOT_NAMES
 from .common import check_out_dir, parse_number, print_json, write_json
 
 #: Flag -> (ZmpParams field, type, unit for the help).

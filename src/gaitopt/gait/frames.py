@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, check_choice, read_user_file
-from ..robot.parameters import FOOT_VARIANTS, servo_joint_names
+from ..robot.parameters import FOOT_NAMES, servo_joint_names
 from .functions import CYCLE_S, LEG_COMMAND_NAMES, WALK_S, smooth_step
 
 #: Time to return to the home pose after the last frame, s (then the robot stands still until 4.8 s).
@@ -250,7 +250,7 @@ def _checked(data: dict, source: str) -> dict:
                              f"(frames must be uniform at frame_s = {frame_s:g} s)")
     foot = data.get("foot")
     if foot is not None:
-        check_choice("foot", foot, tuple(FOOT_VARIANTS))
+        check_choice("foot", foot, FOOT_NAMES)
     params = data.get("params") or {}
     if not isinstance(params, dict):
         raise InputError("params: expected a table (the plan's parameters, e.g. cycle_s)")

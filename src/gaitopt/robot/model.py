@@ -12,9 +12,7 @@ import numpy as np
 
 from ..errors import check_choice
 from . import mjcf
-from .parameters import FOOT_VARIANTS, FootParams, RobotParams
-
-FOOT_NAMES = tuple(FOOT_VARIANTS)
+from .parameters import FOOT_NAMES, FOOT_VARIANTS, FootParams, RobotParams
 
 
 def robot_params(foot: str = "toed") -> RobotParams:

@@ -166,6 +166,8 @@ def flat_foot() -> FootParams:
 
 
 FOOT_VARIANTS = {"toed": toed_foot, "flat": flat_foot}
+#: The feet a robot can have: `--foot`, and `foot` in a config, params or frames file.
+FOOT_NAMES = tuple(FOOT_VARIANTS)
 
 
 @dataclass(frozen=True)
