@@ -44,7 +44,8 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `gyro-prior`: `gyro` with its prior designs drawn around the default gait with nonzero gains,
   `GYRO_PRIOR_GAINS_S`: the mean of the gains that `gyro`'s seeds 0 and 1 found, whose results held
   on 64-66 % of new draws, where seeds 2 and 3 ended with gains near 0 and held on 16-24 %. Seeds
-  other than 0 and 1 test whether starting there finds the stabilized region every time.
+  other than 0 and 1 test whether starting there finds the stabilized region every time (seeds
+  2-4: 52 / 24 / 22 %, further than `gyro` but no more often, BENCHMARKS.md).
 
 Per run: nominal Z_f at the verify setting, steps, time in the air, slip, the verified feasible
 rate and median Z_f under `--draws` new perturbations, the weakest factor, and the wall time of the
