@@ -67,7 +67,7 @@ from pathlib import Path
 
 from _runs import optimize_and_verify, spread
 
-from gaitopt.gait.space import GaitSpace
+from gaitopt.gait.space import GYRO_VARIABLES, GaitSpace
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.robot.foot_design import FOOT_VARIABLES
 
@@ -81,20 +81,23 @@ SHORT_HEEL_RATIO = next(bounds[0] for name, _, bounds, _ in FOOT_VARIABLES if na
 GYRO_PRIOR_GAINS_S = (-0.009, -0.030, 0.0, 0.017)
 
 
-def gyro_prior_centre() -> list[float]:
-    """`gyro-prior`'s prior centre: the default gait (deg), then GYRO_PRIOR_GAINS_S (s)."""
-    centre = GaitSpace(stabilizer="gyro").widen(DEFAULT_GAIT)
-    centre[-len(GYRO_PRIOR_GAINS_S):] = GYRO_PRIOR_GAINS_S
+def prior_centre(space: GaitSpace, values: dict) -> list[float]:
+    """A prior centre in `space`: the default gait widened (the problem's own centre, problem.prior_centre:
+    the gait's 16 coefficients, deg, then the extras at their neutral values) with the named `values` set."""
+    centre = space.widen(DEFAULT_GAIT)
+    for name, value in values.items():
+        centre[space.names.index(name)] = value
     return [float(v) for v in centre]
+
+
+def gyro_prior_centre() -> list[float]:
+    """`gyro-prior`'s prior centre: the default gait (deg), its gains at GYRO_PRIOR_GAINS_S (s)."""
+    return prior_centre(GaitSpace(stabilizer="gyro"), dict(zip((v[0] for v in GYRO_VARIABLES), GYRO_PRIOR_GAINS_S)))
 
 
 def short_foot_centre() -> list[float]:
-    """The co-design's prior centre (the default gait on the paper's foot, problem.prior_centre) with
-    the heel ratio at SHORT_HEEL_RATIO: the gait's 16 coefficients (deg), then the five foot variables."""
-    space = GaitSpace(codesign="foot")
-    centre = space.widen(DEFAULT_GAIT)
-    centre[space.names.index("heel_ratio")] = SHORT_HEEL_RATIO
-    return [float(v) for v in centre]
+    """The co-design's prior centre with the heel ratio at SHORT_HEEL_RATIO, the rest the paper's foot."""
+    return prior_centre(GaitSpace(codesign="foot"), {"heel_ratio": SHORT_HEEL_RATIO})
 
 
 CONFIGS = {
