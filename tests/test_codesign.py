@@ -134,7 +134,7 @@ def test_commands_walk_a_best_json_on_its_foot(tmp_path):
 def test_bad_foot_in_a_params_file_is_an_input_error(tmp_path):
     x = np.concatenate([DEFAULT_GAIT, (0.3, 0.5, 0.75, 0.3, 1.0)])  # toes of 0.5 m
     (tmp_path / "bad.json").write_text(json.dumps({"x": x.tolist(), "space": CODESIGN.as_dict()}))
-    with pytest.raises(InputError, match=r"toe_length_m = 0.5 is outside the allowed range \[0.01, 0.08\]"):
+    with pytest.raises(InputError, match=r"foot: toe_length_m = 0.5 is outside the allowed range 0\.01\.\.0\.08"):
         load_params(tmp_path / "bad.json")
 
 

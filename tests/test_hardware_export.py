@@ -218,7 +218,7 @@ def test_cli_export_from_a_run_directory_and_from_a_params_file(tmp_path, capsys
 @pytest.mark.parametrize("argv, words", [
     (["export", "-o", "x.csv"], ["params:", "RUN_DIR"]),
     (["export", "RUN", "-o", "x.csv"], ["run_dir:", "no best.json"]),
-    (["export", "--params", "GAIT", "--period-ms", "0", "-o", "x.csv"], ["period-ms: 0", "2..100 ms"]),
+    (["export", "--params", "GAIT", "--period-ms", "0", "-o", "x.csv"], ["period-ms = 0", "2..100 ms"]),
     (["export", "--params", "GAIT", "--period-ms", "fast", "-o", "x.csv"], ["period-ms: 'fast' is not a number"]),
     (["export", "--params", "GAIT", "--robot", "NOFILE", "-o", "x.csv"], ["robot: file", "does not exist"]),
 ])

@@ -334,9 +334,9 @@ def test_cli_play_stops_with_one_line_when_a_servo_does_not_answer(tmp_path, cap
 
 
 @pytest.mark.parametrize("extra, words", [
-    (["--speed", "2"], ["speed: 2", "0.05..1"]),
+    (["--speed", "2"], ["speed = 2", "0.05..1"]),
     (["--baud", "9600"], ["baud: 9600", "115200"]),
-    (["--timeout-ms", "0"], ["timeout-ms: 0", "1..5000"]),
+    (["--timeout-ms", "0"], ["timeout-ms = 0", "1..5000"]),
     (["--port", "/dev/x"], ["both have ID"]),
     ([], ["port: give --port"]),
 ])

@@ -102,7 +102,7 @@ def test_the_table_maps_joint_limits_through_trim_and_direction_to_units(tmp_pat
     assert table.step_limit_deg("left_knee_pitch", 0.02) == pytest.approx(krs.SPEED_MARGIN * 60 / 0.14 * 0.02)
     assert krs.limit_table(krs.load_robot(), max_step_deg=40).step_limit_deg("head_yaw", 0.02) == 40
     for bad in (0.0, 50.0, float("nan")):
-        with pytest.raises(InputError, match="max-step-deg: .* 0.1..45 deg"):
+        with pytest.raises(InputError, match="max-step-deg = .* 0.1..45 deg"):
             krs.limit_table(krs.load_robot(), max_step_deg=bad)
 
 
@@ -229,7 +229,7 @@ def test_a_jump_faster_than_the_servo_is_refused_naming_servo_and_frame(tmp_path
     assert "more than the 30.0 deg per frame allowed" in err
     assert main(["play", str(fast), "--dry-run", "--max-step-deg", "90"]) == 2
     err, _ = one_line_error(capsys)
-    assert "max-step-deg: 90 is outside the allowed range 0.1..45 deg" in err
+    assert "max-step-deg = 90 is outside the allowed range 0.1..45 deg" in err
 
 
 def test_a_step_just_inside_the_margin_passes_and_just_outside_is_refused(walk):

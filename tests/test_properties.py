@@ -11,11 +11,16 @@ from hypothesis import strategies as st
 from gaitopt.config import RunConfig, RANGES, load_config
 from gaitopt.errors import InputError
 from gaitopt.gait.space import CODESIGNS, STABILIZERS, GaitSpace
+from gaitopt.hardware.krs import PERIOD_RANGE_S, check_period
+from gaitopt.hardware.player import SPEED_RANGE, check_speed
 from gaitopt.problem import DEFAULT_BOUNDS, GaitProblem
 from gaitopt.problem.problem import SKIPPED_WALKS, robust_score
+from gaitopt.robot.foot_design import FOOT_NEUTRAL, FOOT_RANGES, FOOT_VARIABLE_NAMES, foot_params
 from gaitopt.robot.model import robot_params
 from gaitopt.robot.parameters import FOOT_NAMES
 from gaitopt.simulation.settings import CONES, INTEGRATORS, SimSettings
+from gaitopt.simulation.settings import RANGES as SIM_RANGES
+from gaitopt.zmp.plan import ZmpParams
 
 PROBLEM = GaitProblem("toed")
 LOW, HIGH = DEFAULT_BOUNDS[:, 0], DEFAULT_BOUNDS[:, 1]
@@ -143,3 +148,30 @@ def test_a_choice_outside_its_choices_is_one_line_naming_them(field, value):
     message = str(err.value)
     assert "\n" not in message and message.startswith(f"{name}: {value!r} is not one of ")
     assert message.endswith(", ".join(choices))
+
+
+#: Bounded fields checked by errors.check_number: (field, low, high, unit, a call that sets it).
+RANGE_FIELDS = [
+    ("floor_friction", *SIM_RANGES["floor_friction"], "", lambda v: SimSettings(floor_friction=v)),
+    ("impratio", *SIM_RANGES["impratio"], "", lambda v: SimSettings(impratio=v)),
+    ("foot: toe_length_m", *FOOT_RANGES["toe_length_m"], "",
+     lambda v: foot_params([v if n == "toe_length_m" else x for n, x in zip(FOOT_VARIABLE_NAMES, FOOT_NEUTRAL)])),
+    ("step_length_mm", *ZmpParams.RANGES["step_length_mm"], lambda v: ZmpParams(step_length_mm=v)),
+    ("period_s", *PERIOD_RANGE_S, "s", check_period),
+    ("speed", *SPEED_RANGE, "x real time", check_speed),
+]
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.sampled_from(RANGE_FIELDS), st.floats(-1e6, 1e6, allow_nan=False))
+def test_a_number_outside_its_range_is_one_line_naming_the_range(field, value):
+    name, low, high, unit, make = field
+    if low <= value <= high:
+        make(value)  # every value in the range is accepted
+        return
+    with pytest.raises(InputError) as err:
+        make(value)
+    message = str(err.value)
+    assert "\n" not in message and message.startswith(f"{name} = ")
+    assert message.endswith(f"is outside the allowed range {low:g}..{high:g}" + (f" {unit}" if unit else ""))
+    assert float(message.split(" = ")[1].split(" ")[0]) == value  # the value as given, every digit

@@ -165,7 +165,7 @@ def test_log_takes_params_like_walk_and_says_what_it_wrote(tmp_path, capsys):
 @pytest.mark.parametrize("argv, words", [
     (["-o", "walk.txt"], ["output:", "must end in .rrd"]),
     (["-o", "nowhere/walk.rrd"], ["output: folder", "does not exist"]),
-    (["--fps", "0"], ["fps: 0", "1..1000"]),
+    (["--fps", "0"], ["fps = 0", "1..1000"]),
     (["--params", "none.json"], ["does not exist"]),
 ])
 def test_log_bad_input_is_one_line_exit_2(tmp_path, capsys, monkeypatch, argv, words):

@@ -68,7 +68,7 @@ def test_fit_rejects_a_window_under_one_cycle_and_bad_shapes():
 
 
 def test_zmp_params_name_the_field_and_its_range():
-    with pytest.raises(InputError, match=r"step_length_mm: 90 is outside the allowed range 0\.\.60 mm"):
+    with pytest.raises(InputError, match=r"step_length_mm = 90 is outside the allowed range 0\.\.60 mm"):
         ZmpParams(step_length_mm=90)
     with pytest.raises(InputError, match="com_height_mm"):
         ZmpParams(com_height_mm=float("nan"))
@@ -231,4 +231,4 @@ def test_zmp_cli_writes_frames_and_a_params_file_walk_reads(walk, tmp_path, caps
     assert again["samples"] == fit_walk["samples"] and again["forward_mm"] == pytest.approx(fit_walk["forward_mm"])
     # bad input names the flag
     assert main(["zmp", "--cycle", "9"]) == 2
-    assert "cycle: 9 is outside the allowed range 0.6..2.4 s" in capsys.readouterr().err
+    assert "cycle = 9 is outside the allowed range 0.6..2.4 s" in capsys.readouterr().err

@@ -1,11 +1,11 @@
 """The one error type for bad user input (the CLI prints its message on one line and exits 2), and
 the checks every user file's values go through: reading a file or a TOML file, and one number
-(`check_number`: the run config's tables, params files, robot files and servo.toml alike) and one
-choice among named ones (`check_choice`).
+(`check_number`: the CLI's flags, the run config's tables, params, frames, robot and servo.toml files,
+a simulation setting, a foot, a ZMP plan, alike) and one choice among named ones (`check_choice`).
 """
 
 import math
-from numbers import Real
+from numbers import Integral, Real
 
 
 class InputError(ValueError):
@@ -54,6 +54,14 @@ def _bound(v: float) -> str:
     return str(v) if isinstance(v, int) else f"{v:g}"
 
 
+def _shown(v) -> str:
+    """A number as a user would write it: 90 for 90.0, and every digit of 0.1234567."""
+    if isinstance(v, Integral):
+        return str(int(v))
+    short = f"{float(v):g}"
+    return short if float(short) == float(v) else repr(float(v))
+
+
 def check_number(field: str, value, low: float = -math.inf, high: float = math.inf, integer: bool = False,
                  unit: str = ""):
     """`value` as a float (an int if `integer`) when it is a finite number in [low, high], else an
@@ -70,5 +78,5 @@ def check_number(field: str, value, low: float = -math.inf, high: float = math.i
     if integer and not float(value).is_integer():
         raise InputError(f"{field} = {value!r} is not a whole number" + (f" ({allowed})" if bounded else ""))
     if not low <= value <= high:
-        raise InputError(f"{field} = {value} is outside the {allowed}")
+        raise InputError(f"{field} = {_shown(value)} is outside the {allowed}")
     return int(value) if integer else float(value)

@@ -13,7 +13,7 @@ import os
 import sys
 from pathlib import Path
 
-from ..errors import InputError, check_choice
+from ..errors import InputError, check_choice, check_number
 from ..jsonable import dumps
 from ..robot.parameters import FOOT_NAMES
 
@@ -72,11 +72,9 @@ def parse_number(name: str, text: str | None, kind=int, low: float | None = None
         value = kind(text)
     except (TypeError, ValueError):
         raise InputError(f"{name}: '{text}' is not a {'whole number' if kind is int else 'number'}") from None
-    if isinstance(value, float) and not math.isfinite(value):
-        raise InputError(f"{name}: {text} is not finite")
-    if (low is not None and value < low) or (high is not None and value > high):
-        raise InputError(f"{name}: {text} is outside the allowed range {low:g}..{high:g}{unit}")
-    return value
+    low = -math.inf if low is None else low
+    high = math.inf if high is None else high
+    return check_number(name, value, low, high, integer=kind is int, unit=unit.strip())
 
 
 def add_gait_arguments(p, run_dir_optional: bool = True) -> None:

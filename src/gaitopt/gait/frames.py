@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, check_choice, read_user_file
+from ..errors import InputError, check_choice, check_number, read_user_file
 from ..robot.parameters import FOOT_NAMES, servo_joint_names
 from .functions import CYCLE_S, LEG_COMMAND_NAMES, WALK_S, smooth_step
 
@@ -211,7 +211,7 @@ def _checked(data: dict, source: str) -> dict:
     if missing:
         raise InputError(f"joint_names: the leg joint{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
                          f"{'are' if len(missing) > 1 else 'is'} missing (a gait drives all 10)")
-    frame_s = _number("frame_s", data.get("frame_s"), *FRAME_S_RANGE, "s")
+    frame_s = check_number("frame_s", data.get("frame_s"), *FRAME_S_RANGE, unit="s")
     rows = data.get("joints_deg")
     if not isinstance(rows, list) or len(rows) < 2:
         raise InputError("joints_deg: needs a list of at least 2 frames, one list of angles (deg) each")
@@ -230,7 +230,7 @@ def _checked(data: dict, source: str) -> dict:
     times = data.get("times_s")
     start = data.get("start_s")
     if start is not None:
-        start = _number("start_s", start, 0.0, WALK_S, "s")
+        start = check_number("start_s", start, 0.0, WALK_S, unit="s")
     if times is not None:
         if not isinstance(times, list) or len(times) != len(rows):
             raise InputError(f"times_s: needs one time per frame ({len(rows)}), "
@@ -241,7 +241,7 @@ def _checked(data: dict, source: str) -> dict:
         first = float(times[0])
         if start is not None and abs(start - first) > TIME_TOLERANCE_S:
             raise InputError(f"start_s: {start:g} s, but times_s starts at {first:g} s")
-        start = _number("times_s[0]", first, 0.0, WALK_S, "s")
+        start = check_number("times_s[0]", first, 0.0, WALK_S, unit="s")
         expected = start + np.arange(len(times)) * frame_s
         off = np.abs(np.asarray(times, dtype=float) - expected)
         if off.max() > TIME_TOLERANCE_S:
@@ -255,14 +255,8 @@ def _checked(data: dict, source: str) -> dict:
     if not isinstance(params, dict):
         raise InputError("params: expected a table (the plan's parameters, e.g. cycle_s)")
     cycle = params.get("cycle_s", data.get("cycle_s", CYCLE_S))
-    cycle = _number("params.cycle_s", cycle, 0.1, 10.0, "s")
+    cycle = check_number("params.cycle_s", cycle, 0.1, 10.0, unit="s")
     return {"joint_names": names, "frame_s": frame_s, "joints_deg": deg, "start_s": start or 0.0,
             "cycle_s": cycle, "foot": foot}
 
 
-def _number(field: str, value, low: float, high: float, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{field}: {value!r} is not a number ({low:g}..{high:g} {unit})")
-    if not math.isfinite(value) or not low <= value <= high:
-        raise InputError(f"{field}: {value:g} is outside the allowed range {low:g}..{high:g} {unit}")
-    return float(value)

@@ -290,10 +290,7 @@ def frame_times(period_s: float, duration_s: float = WALK_S) -> np.ndarray:
 
 
 def check_period(period_s: float) -> float:
-    lo, hi = PERIOD_RANGE_S
-    if not (isinstance(period_s, (int, float)) and math.isfinite(period_s) and lo <= period_s <= hi):
-        raise InputError(f"period: {period_s} s is outside the allowed range {lo * 1e3:g}..{hi * 1e3:g} ms")
-    return float(period_s)
+    return check_number("period_s", period_s, *PERIOD_RANGE_S, unit="s")
 
 
 def walk_joint_deg(x, t_s, foot: str = "toed", join_s: float = JOIN_S, space: GaitSpace = PAPER_SPACE) -> np.ndarray:
@@ -525,13 +522,9 @@ def limit_table(robot: "RobotFile | list[ServoMap] | tuple[ServoMap, ...]", serv
 
     servo = servo or ServoParams()
     speed = math.degrees(servo.speed_limit_rad_s)
-    if not (math.isfinite(speed_margin) and 1.0 <= speed_margin <= 10.0):
-        raise InputError(f"speed_margin: {speed_margin} is outside the allowed range 1..10 (x no-load speed)")
+    check_number("speed_margin", speed_margin, 1.0, 10.0, unit="x no-load speed")
     if max_step_deg is not None:
-        lo, hi = MAX_STEP_RANGE_DEG
-        if not (isinstance(max_step_deg, (int, float)) and math.isfinite(max_step_deg) and lo <= max_step_deg <= hi):
-            raise InputError(f"max-step-deg: {max_step_deg} is outside the allowed range {lo:g}..{hi:g} deg")
-        max_step_deg = float(max_step_deg)
+        max_step_deg = check_number("max-step-deg", max_step_deg, *MAX_STEP_RANGE_DEG, unit="deg")
     maps = robot.servos if isinstance(robot, RobotFile) else tuple(robot)
     rows = []
     for m in maps:

@@ -48,7 +48,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, check_number
 from .ics import FREE_POSITION, ICSError, ServoBus, encode_position
 from .krs import KRS_MAX_UNITS, KRS_MIN_UNITS, UNITS_PER_DEG, Frames, LimitTable, limit_table, load_robot, units_to_deg
 
@@ -121,10 +121,7 @@ def parse_ports(port_args: list[str] | None, frames: Frames) -> dict[str, str]:
 
 
 def check_speed(speed: float) -> float:
-    lo, hi = SPEED_RANGE
-    if not (isinstance(speed, (int, float)) and math.isfinite(speed) and lo <= speed <= hi):
-        raise InputError(f"speed: {speed} is outside the allowed range {lo:g}..{hi:g} (1 = real time)")
-    return float(speed)
+    return check_number("speed", speed, *SPEED_RANGE, unit="x real time")
 
 
 def ramp(start_units, target_units, step_deg: float) -> np.ndarray:

@@ -27,14 +27,13 @@ spawned and no viewer is needed.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, check_number
 
 #: Rate of the 3-D frames (body transforms, contacts), per second of simulated time.
 DEFAULT_FRAME_HZ = 100.0
@@ -168,9 +167,7 @@ def write_recording(trajectory, path: str | Path, frame_hz: float = DEFAULT_FRAM
     """
     rr = require_rerun()
     path = Path(path)
-    lo, hi = FRAME_HZ_RANGE
-    if not (isinstance(frame_hz, (int, float)) and math.isfinite(frame_hz) and lo <= frame_hz <= hi):
-        raise InputError(f"fps: {frame_hz} is outside the allowed range {lo:g}..{hi:g} frames per simulated second")
+    check_number("fps", frame_hz, *FRAME_HZ_RANGE, unit="frames per simulated second")
     if path.suffix.lower() != ".rrd":
         raise InputError(f"output: '{path}' must end in .rrd")
     if not path.parent.exists():

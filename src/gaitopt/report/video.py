@@ -22,7 +22,7 @@ import tempfile
 import threading
 from pathlib import Path
 
-from ..errors import InputError, check_choice
+from ..errors import InputError, check_choice, check_number
 from ._render import (  # noqa: F401  (re-exported: the rendering API lives in _render)
     DEFAULT_FPS,
     DEFAULT_HEIGHT,
@@ -53,8 +53,7 @@ def check_video_options(width: int, height: int, fps: float, duration_s: float |
     for name, value in (("width", width), ("height", height)):
         if not isinstance(value, int) or not 16 <= value <= MAX_SIDE or value % 2:
             raise InputError(f"{name}: {value} is not allowed (an even number of pixels, 16..{MAX_SIDE})")
-    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 1 <= fps <= 120):
-        raise InputError(f"fps: {fps} is outside the allowed range 1..120")
+    check_number("fps", fps, 1, 120, unit="frames per second")
     if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
         raise InputError(f"duration: {duration_s} is not allowed (a positive number of seconds)")
     check_choice("view", view, VIEWS)

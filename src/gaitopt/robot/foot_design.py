@@ -21,9 +21,9 @@ resulting FootParams, so a co-designed foot and a model compiled from it are the
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 
+from ..errors import check_number
 from .parameters import FootParams, toed_foot
 
 _PAPER = toed_foot()
@@ -66,15 +66,14 @@ FOOT_NEUTRAL = tuple(v[3] for v in FOOT_VARIABLES)
 
 def foot_params(values, base: FootParams = _PAPER) -> FootParams:
     """The foot of co-design values (FOOT_VARIABLES order); the rest of `base` (width, thickness, hinge
-    range, damping) unchanged. ValueError naming the variable when a value is outside FOOT_RANGES."""
+    range, damping) unchanged. A one-line InputError naming the variable when a value is outside
+    FOOT_RANGES (errors.check_number)."""
     values = [float(v) for v in values]
     if len(values) != len(FOOT_VARIABLES):
         raise ValueError(f"foot: expected {len(FOOT_VARIABLES)} values ({' '.join(FOOT_VARIABLE_NAMES)}), "
                          f"got {len(values)}")
     for name, v in zip(FOOT_VARIABLE_NAMES, values):
-        lo, hi = FOOT_RANGES[name]
-        if not (math.isfinite(v) and lo <= v <= hi):
-            raise ValueError(f"foot: {name} = {v} is outside the allowed range [{lo}, {hi}]")
+        check_number(f"foot: {name}", v, *FOOT_RANGES[name])
     ratio, toe_length, heel_ratio, ankle_ratio, stiffness = values
     if ankle_ratio >= heel_ratio:
         raise ValueError(f"foot: ankle_position_ratio = {ankle_ratio} must be below heel_ratio = {heel_ratio} "

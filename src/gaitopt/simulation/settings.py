@@ -40,7 +40,7 @@ from dataclasses import dataclass, replace
 
 import mujoco
 
-from ..errors import check_choice
+from ..errors import check_choice, check_number
 from ..gait.functions import JOIN_S, WALK_S
 from ..robot.parameters import FLOOR_FRICTION, TORSIONAL_FRICTION_M
 
@@ -72,11 +72,11 @@ RANGES = {
 }
 
 
-def check_range(name: str, value: float, unit: str = "", table: dict = RANGES) -> None:
-    """ValueError naming the field and its allowed range unless `table[name]` holds `value`."""
-    lo, hi = table[name]
-    if not lo <= value <= hi:
-        raise ValueError(f"{name}: {value} is outside the allowed range {lo:g}..{hi:g}{' ' + unit if unit else ''}")
+def check_range(name: str, value: float, unit: str = "") -> float:
+    """`value` when RANGES[name] holds it, else errors.check_number's one-line InputError."""
+    return check_number(name, value, *RANGES[name], unit=unit)
+
+
 JACOBIANS = {"dense": mujoco.mjtJacobian.mjJAC_DENSE, "sparse": mujoco.mjtJacobian.mjJAC_SPARSE,
              "auto": mujoco.mjtJacobian.mjJAC_AUTO}
 

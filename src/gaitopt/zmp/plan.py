@@ -39,7 +39,7 @@ from dataclasses import asdict, dataclass, field, fields
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from ..errors import InputError
+from ..errors import InputError, check_number
 from ..gait.functions import LEG_COMMAND_NAMES
 from ..robot.mjcf import fixed_pose_deg
 from ..robot.model import load_model, robot_params as default_robot_params
@@ -107,13 +107,7 @@ class ZmpParams:
         for f in fields(self):
             value = getattr(self, f.name)
             low, high, unit = self.RANGES[f.name]
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise InputError(f"{f.name}: {value!r} is not a finite number")
-            if f.name == "steps" and int(value) != value:
-                raise InputError(f"steps: {value} is not a whole number")
-            if not low <= value <= high:
-                raise InputError(f"{f.name}: {value:g} is outside the allowed range {low:g}..{high:g}"
-                                 + (f" {unit}" if unit else ""))
+            check_number(f.name, value, low, high, integer=f.name == "steps", unit=unit)
 
     def as_dict(self) -> dict:
         """Plain dict for JSON."""
