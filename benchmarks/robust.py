@@ -11,12 +11,17 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `paper`: the paper's Eq. 16 on the nominal walk, searched at the search setting;
 - `flat`: the default on the flat sole of the same outline (issue 21: toes against a flat sole);
 - `codesign`: the default with the toed foot's parameters designed beside the gait (`--codesign
-  foot`, bounds `[robot.foot]`: issue 21's co-design against the paper's foot at equal walks);
+  foot`, bounds `[robot.foot]`: issue 21's co-design against the paper's foot at equal walks),
+  its prior started at the paper's foot (`[robot] foot_start = "paper"`, the only start until the
+  ten seeds below);
 - `codesign-short`: `codesign` with its prior's foot moved to the shortest heel its bounds allow
   (heel ratio 0.72: a 100 mm foot, the rest the paper's), where the walking gaits found on the
   paper's foot held 2-4 times as often on the draws it was picked on (BENCHMARKS.md, "The other foot
-  variables, walked"); the same gait, bounds and budget, so only where the co-design starts differs
-  (+4 % in expected feasible distance against the paper's foot, seeds 0-2: BENCHMARKS.md);
+  variables, walked"); the same gait, bounds and budget, so only where the co-design starts differs.
+  Over ten seeds it beat the paper's foot (BENCHMARKS.md, "The co-design over ten seeds"), so it is
+  now the package's start (`foot_start = "short"`). This config still gives its centre as
+  `prior_centre`, as its stored rows were made: the package's own start maps its first prior design
+  sole-flat, which moves it by 1e-16 of the unit box, so a run of it is a new draw, not a replay;
 - `lean`: the default with sao's fit made cheaper (64-row gradient steps at every fit, a refit only
   once a round's worth of new evaluations is in: issue 20's own time per walk); `lean-refit` and
   `lean-minibatch` are each of its two changes alone;
@@ -69,11 +74,7 @@ from _runs import optimize_and_verify, spread
 
 from gaitopt.gait.space import GYRO_VARIABLES, GaitSpace
 from gaitopt.problem.defaults import DEFAULT_GAIT
-from gaitopt.robot.foot_design import FOOT_VARIABLES
-
-#: Where `codesign-short` starts its foot: the low default bound of the co-design's heel ratio (0.72).
-SHORT_HEEL_RATIO = next(bounds[0] for name, _, bounds, _ in FOOT_VARIABLES if name == "heel_ratio")
-
+from gaitopt.robot.foot_design import SHORT_HEEL_RATIO
 
 #: `gyro-prior`'s gains, s (GYRO_VARIABLES' order: pitch to hip, pitch to ankle, roll to hip, roll
 #: to ankle): the mean, rounded, of the results of `gyro` seeds 0 and 1 (benchmarks/results/
@@ -106,7 +107,7 @@ CONFIGS = {
                  "robust.holdout_draws": 0, "search.integrator": "rk4", "search.timestep_s": 0.001},
     "paper": {"objective": "paper"},
     "flat": {"foot": "flat"},
-    "codesign": {"gait.codesign": "foot"},
+    "codesign": {"gait.codesign": "foot", "robot.foot_start": "paper"},
     "codesign-short": {"gait.codesign": "foot", "prior_centre": short_foot_centre()},
     "lean": {"sao.refit_every": 8, "sao.surrogate.minibatch_at_first_fit": False},
     "lean-refit": {"sao.refit_every": 8},

@@ -18,8 +18,8 @@ from gaitopt.gait.params_io import gait_space_of, load_params, save_params
 from gaitopt.gait.space import PAPER_SPACE, GaitSpace
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.robot import RobotParams, load_model
-from gaitopt.robot.foot_design import (FOOT_NEUTRAL, FOOT_RANGES, FOOT_VARIABLE_NAMES, FOOT_VARIABLES, describe_foot,
-                                       foot_params, foot_values)
+from gaitopt.robot.foot_design import (FOOT_NEUTRAL, FOOT_RANGES, FOOT_STARTS, FOOT_VARIABLE_NAMES, FOOT_VARIABLES,
+                                       SHORT_HEEL_RATIO, describe_foot, foot_params, foot_values)
 from gaitopt.robot.foot_fields import FOOT_MODEL_FIELDS, FootFields
 from gaitopt.robot.parameters import toed_foot
 from gaitopt.simulation.metrics import walk_metrics
@@ -167,6 +167,26 @@ def test_without_codesign_nothing_changes():
     assert PAPER_SPACE.foot_params(DEFAULT_GAIT) is None and PAPER_SPACE.dim == 16
     on = RunConfig(gait=CODESIGN).identity()
     assert on["gait"]["codesign"] == "foot" and on["robot"]["foot"]["toe_length_m"] == list(FOOT_VARIABLES[1][2])
+
+
+def test_the_codesign_prior_starts_at_the_short_foot_unless_told_the_papers():
+    heel = 16 + FOOT_VARIABLE_NAMES.index("heel_ratio")
+    short = load_config(overrides={"gait.codesign": "foot"})
+    centre = short.problem("search").prior_centre()
+    assert centre[heel] == SHORT_HEEL_RATIO == FOOT_VARIABLES[2][2][0]
+    assert np.array_equal(np.delete(centre, heel), np.delete(CODESIGN.widen(DEFAULT_GAIT), heel))
+    assert foot_params(FOOT_STARTS["short"]).length_m == pytest.approx(0.100)  # 28 mm of toes / (1 - 0.72)
+    paper = load_config(overrides={"gait.codesign": "foot", "robot.foot_start": "paper"})
+    assert np.array_equal(paper.problem("search").prior_centre(), CODESIGN.widen(DEFAULT_GAIT))
+    # The paper's start is the one co-design runs were stored with: their identity is unchanged.
+    assert "foot_start" not in paper.identity()["robot"] and short.identity()["robot"]["foot_start"] == "short"
+    assert short.problem().key() == paper.problem().key()  # where the search starts, not what a walk is
+    # The start is clipped into the bounds like any centre; without co-design there is no foot to start.
+    held = load_config(overrides={"gait.codesign": "foot", "robot.foot.heel_ratio": [0.75, 0.8]})
+    assert held.problem("search").prior_centre()[heel] == 0.75
+    assert np.array_equal(load_config().problem("search").prior_centre(), DEFAULT_GAIT)
+    with pytest.raises(InputError, match="robot.foot_start = 'long' is not one of paper, short"):
+        load_config(overrides={"gait.codesign": "foot", "robot.foot_start": "long"})
 
 
 def test_replay_and_video_draw_the_walks_foot():

@@ -25,7 +25,7 @@ from .optimizers.sao import LOCAL_CHOICES, SaoOptions
 from .optimizers.surrogate import SurrogateOptions
 from .problem.defaults import DEFAULT_BOUNDS
 from .problem.problem import CHANCE_MEASURES, SKIPPED_WALKS, WalkingConstraints
-from .robot.foot_design import FOOT_RANGES, FOOT_VARIABLES
+from .robot.foot_design import DEFAULT_FOOT_START, FOOT_RANGES, FOOT_STARTS, FOOT_VARIABLES
 from .robot.parameters import FOOT_NAMES, SERVO_RANGES, ServoParams
 from .simulation.settings import CONES, INTEGRATORS, JACOBIANS, SOLVERS, SimSettings
 from .simulation.settings import RANGES as SIM_RANGES
@@ -120,9 +120,13 @@ class FootBounds:
 
 @dataclass(frozen=True)
 class RobotOptions:
-    """The robot beyond the named foot (table `[robot]`): the co-designed foot's bounds (`[robot.foot]`)."""
+    """The robot beyond the named foot (table `[robot]`): the co-designed foot's bounds (`[robot.foot]`)
+    and where its prior designs start it."""
 
     foot: FootBounds = field(default_factory=FootBounds)
+    #: Where a co-design's prior designs start the foot (robot.foot_design.FOOT_STARTS): "short", the
+    #: paper's foot with the heel ratio at 0.72 (100 mm long), or "paper", the paper's 123 mm foot.
+    foot_start: str = DEFAULT_FOOT_START
 
 
 @dataclass(frozen=True)
@@ -200,7 +204,8 @@ class RunConfig:
         physics = self.simulation if setting == "verify" else self.search
         common = dict(foot=self.foot, settings=physics, servo=self.servo, space=self.gait,
                       lower=tuple(float(v) for v in b[:, 0]), upper=tuple(float(v) for v in b[:, 1]),
-                      max_slip_mm=self.max_slip_mm or None, prior_centre_x=self.prior_centre or None)
+                      max_slip_mm=self.max_slip_mm or None, prior_centre_x=self.prior_centre or None,
+                      foot_start=self.robot.foot_start)
         if self.objective == "robust":
             r = self.robust
             return RobustGaitProblem(**common, stages=r.stages, quantile=r.quantile, chance=r.chance,
@@ -226,9 +231,11 @@ class RunConfig:
 
 #: Fields added after runs were stored, each with the value that reproduces those runs: at that value
 #: a field is left out of a run's identity, so that the older runs still resume (dotted names).
+#: `robot.foot_start` then changed its default, to "short": a co-design run stored before it resumes
+#: with `[robot] foot_start = "paper"` (without it, a resume names `robot` as the difference).
 LATER_DEFAULTS = {"prior_centre": [], "sao.local_choice": "lcb", "sao.refit_every": 1, "sao.surrogate.minibatch": 64,
                   "sao.surrogate.minibatch_at_first_fit": True, "robust.skipped_walks": "nominal",
-                  "robust.chance_measure": "penalty"}
+                  "robust.chance_measure": "penalty", "robot.foot_start": "paper"}
 
 
 def without_later_defaults(d: dict, prefix: str = "") -> dict:
@@ -329,6 +336,7 @@ CHOICES = {
     "simulation.jacobian": tuple(JACOBIANS),
     "gait.stabilizer": STABILIZERS,
     "gait.codesign": CODESIGNS,
+    "robot.foot_start": tuple(FOOT_STARTS),
     "sao.local_choice": LOCAL_CHOICES,
     "robust.skipped_walks": SKIPPED_WALKS,
     "robust.chance_measure": CHANCE_MEASURES,

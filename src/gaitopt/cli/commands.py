@@ -10,6 +10,8 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
+from ..gait.space import CODESIGNS, STABILIZERS
+from ..robot.foot_design import FOOT_STARTS
 from ..robot.parameters import FOOT_NAMES
 from .common import (add_gait_arguments, add_progress_argument, check_out_dir, foot_line, foot_summary,
                      frames_verify_path, load_gait, parse_number, print_json, progress_bar, servo_overrides,
@@ -46,11 +48,14 @@ def register(sub) -> None:
                    help="widen the design: knee and ankle sin(2wt) terms e3, e4 (deg)")
     p.add_argument("--free-cycle", action="store_true", default=None,
                    help="widen the design: the gait cycle cycle_s as a design variable (s)")
-    p.add_argument("--stabilizer", choices=("none", "gyro"), default=None,
+    p.add_argument("--stabilizer", choices=STABILIZERS, default=None,
                    help="gyro: torso pitch/roll rate fed back to hips and ankles, four gains as design variables")
-    p.add_argument("--codesign", choices=("none", "foot"), default=None,
+    p.add_argument("--codesign", choices=CODESIGNS, default=None,
                    help="foot: the toed foot's big-toe width ratio, toe length, heel ratio, ankle position and "
                         "toe-spring scale as design variables beside the gait (bounds: [robot.foot])")
+    p.add_argument("--foot-start", choices=tuple(FOOT_STARTS), default=None,
+                   help="where a co-design's prior designs start the foot: short (default), the paper's foot with "
+                        "heel ratio 0.72, 100 mm long; paper, the paper's 123 mm foot")
     p.add_argument("--servo", metavar="SERVO.toml", default=None, help="servo model from `gaitopt sysid`")
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--force", action="store_true", help="resume DIR even if its config differs")
@@ -154,6 +159,7 @@ def cmd_optimize(args) -> int:
         "gait.free_cycle": args.free_cycle,
         "gait.stabilizer": args.stabilizer,
         "gait.codesign": args.codesign,
+        "robot.foot_start": args.foot_start,
     }
     overrides.update(servo_overrides(args.servo))
     config = load_config(args.config, overrides)

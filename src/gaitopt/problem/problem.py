@@ -43,6 +43,7 @@ import numpy as np
 
 from ..errors import check_choice
 from ..gait.space import PAPER_SPACE, GaitSpace
+from ..robot.foot_design import DEFAULT_FOOT_START, FOOT_STARTS, FOOT_VARIABLE_NAMES
 from ..robot.model import robot_params
 from ..robot.parameters import ServoParams
 from ..simulation.metrics import walk_metrics
@@ -221,8 +222,12 @@ class GaitProblem(Problem):
     #: Where the prior designs are drawn (`prior_centre`), problem units; None: the problem's own
     #: centre. Not part of `key`: it changes where a method starts, never what a walk measures.
     prior_centre_x: tuple | None = None
+    #: Where a co-design's own prior centre has the foot (robot.foot_design.FOOT_STARTS: "short",
+    #: the 100 mm foot, or "paper"). Not part of `key`, like `prior_centre_x`.
+    foot_start: str = DEFAULT_FOOT_START
 
     def __post_init__(self):
+        check_choice("foot_start", self.foot_start, FOOT_STARTS)
         if isinstance(self.space, dict):  # a stored run's space
             object.__setattr__(self, "space", GaitSpace(**self.space))
         if isinstance(self.walking, dict):
@@ -258,13 +263,17 @@ class GaitProblem(Problem):
     def prior_centre(self) -> np.ndarray | None:
         """Where the prior designs are drawn (optimizers.initial), problem units: the documented
         default gait, which steps (9 steps, its feet in the air 59 % of the periodic part), when
-        walking is required; None (the centre of the bounds) otherwise. A given `prior_centre_x`
-        (clipped into the bounds) comes before both."""
+        walking is required, with a co-designed foot at `foot_start`; None (the centre of the bounds)
+        otherwise. A given `prior_centre_x` (clipped into the bounds) comes before both."""
         if self.prior_centre_x is not None:
             return np.clip(np.asarray(self.prior_centre_x, dtype=float), self.lower, self.upper)
         if self.walking is None:
             return None
-        return np.clip(self.space.widen(DEFAULT_GAIT), self.lower, self.upper)
+        centre = self.space.widen(DEFAULT_GAIT)
+        if self.space.codesign == "foot":
+            for name, value in zip(FOOT_VARIABLE_NAMES, FOOT_STARTS[self.foot_start]):
+                centre[self.space.names.index(name)] = value
+        return np.clip(centre, self.lower, self.upper)
 
     @property
     def prior_centre_is_given(self) -> bool:
