@@ -28,6 +28,7 @@ from gaitopt.executors import make_executor  # noqa: E402
 from gaitopt.optimizers.minimize import METHODS  # noqa: E402
 from gaitopt.problem.problem import GaitProblem  # noqa: E402
 from gaitopt.simulation import SimSettings  # noqa: E402
+from gaitopt.simulation.settings import INTEGRATORS  # noqa: E402
 
 FEET = ("toed", "flat")
 QUICK_BUDGET = 48
@@ -85,7 +86,7 @@ def main() -> None:
     parser.add_argument("--scheduler", default=None, help="Dask: local:N or tcp://HOST:PORT")
     parser.add_argument("--out", default="runs/benchmarks", metavar="DIR")
     parser.add_argument("--quick", action="store_true", help=f"budget {QUICK_BUDGET}")
-    parser.add_argument("--integrator", default=None, choices=("rk4", "implicitfast", "euler", "implicit"),
+    parser.add_argument("--integrator", default=None, choices=tuple(INTEGRATORS),
                         help="simulation integrator (default: the project's default setting)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()

@@ -60,6 +60,8 @@ from gaitopt.executors import make_executor
 from gaitopt.optimizers.minimize import METHODS, minimize
 from gaitopt.problem import ranking
 from gaitopt.problem.problem import GaitProblem
+from gaitopt.robot.parameters import FOOT_NAMES
+from gaitopt.simulation.settings import INTEGRATORS
 from gaitopt.storage import RunDatabase
 
 #: The paper's best forward distance, 177.96 mm, rounded: the Z_f every method is timed to.
@@ -608,8 +610,8 @@ def main() -> None:
     parser.add_argument("--no-ablation", action="store_true", help="skip the sao ablation")
     parser.add_argument("--ablations", default=None, type=lambda t: [v.strip() for v in t.split(",") if v.strip()],
                         help="only these variants of the sao ablation (comma-separated; default all)")
-    parser.add_argument("--foot", choices=("toed", "flat"), default="toed")
-    parser.add_argument("--integrator", default=None, choices=("rk4", "implicitfast", "euler", "implicit"),
+    parser.add_argument("--foot", choices=FOOT_NAMES, default="toed")
+    parser.add_argument("--integrator", default=None, choices=tuple(INTEGRATORS),
                         help="integrator of the search (default: the search setting's)")
     parser.add_argument("--timestep", type=float, default=None, metavar="S",
                         help="time step of the search, s (default: the search setting's)")
