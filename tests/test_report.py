@@ -191,7 +191,7 @@ def test_video_command_shows_a_frames_bar_when_asked(tmp_path, capsys):
 @pytest.mark.parametrize("argv, field", [
     (["video", "--size", "640by480"], "size:"),
     (["video", "--size", "641x480"], "width:"),
-    (["video", "--fps", "0"], "fps:"),
+    (["video", "--fps", "0"], "fps = 0"),
     (["video", "-o", "walk.avi"], "output:"),
     (["report", "/nonexistent/run"], "run_dir:"),
 ])
