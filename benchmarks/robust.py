@@ -13,12 +13,12 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `codesign`: the default with the toed foot's parameters designed beside the gait (`--codesign
   foot`, bounds `[robot.foot]`: issue 21's co-design against the paper's foot at equal walks),
   its prior started at the paper's foot (`[robot] foot_start = "paper"`, the only start until the
-  ten seeds below);
+  twelve seeds below);
 - `codesign-short`: `codesign` with its prior's foot moved to the shortest heel its bounds allow
   (heel ratio 0.72: a 100 mm foot, the rest the paper's), where the walking gaits found on the
   paper's foot held 2-4 times as often on the draws it was picked on (BENCHMARKS.md, "The other foot
   variables, walked"); the same gait, bounds and budget, so only where the co-design starts differs.
-  Over ten seeds it beat the paper's foot (BENCHMARKS.md, "The co-design over ten seeds"), so it is
+  Over twelve seeds it beat the paper's foot (BENCHMARKS.md, "The co-design over twelve seeds"), so it is
   now the package's start (`foot_start = "short"`). This config still gives its centre as
   `prior_centre`, as its stored rows were made: the package's own start maps its first prior design
   sole-flat, which moves it by 1e-16 of the unit box, so a run of it is a new draw, not a replay;

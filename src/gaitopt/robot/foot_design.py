@@ -67,8 +67,8 @@ SHORT_HEEL_RATIO = FOOT_VARIABLES[FOOT_VARIABLE_NAMES.index("heel_ratio")][2][0]
 #: Where a co-design's prior designs start the foot (`[robot] foot_start`), FOOT_VARIABLES' order:
 #: "paper", the paper's 123 mm foot (FOOT_NEUTRAL); "short", the same with the heel ratio at
 #: SHORT_HEEL_RATIO. From the short foot the co-design's gaits walked further under new draws than
-#: the gaits found on the paper's foot, in the median and the mean over ten seeds; from the paper's
-#: foot they did not (BENCHMARKS.md, "The co-design over ten seeds").
+#: the gaits found on the paper's foot, in the median and the mean over twelve seeds; from the paper's
+#: foot they did not (BENCHMARKS.md, "The co-design over twelve seeds").
 FOOT_STARTS = {
     "paper": FOOT_NEUTRAL,
     "short": tuple(SHORT_HEEL_RATIO if name == "heel_ratio" else v for name, v in zip(FOOT_VARIABLE_NAMES, FOOT_NEUTRAL)),
