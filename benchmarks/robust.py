@@ -72,9 +72,9 @@ from pathlib import Path
 
 from _runs import optimize_and_verify, spread
 
+from gaitopt.config import RunConfig
 from gaitopt.gait.space import GYRO_VARIABLES, GaitSpace
 from gaitopt.problem.defaults import DEFAULT_GAIT
-from gaitopt.robot.foot_design import SHORT_HEEL_RATIO
 
 #: `gyro-prior`'s gains, s (GYRO_VARIABLES' order: pitch to hip, pitch to ankle, roll to hip, roll
 #: to ankle): the mean, rounded, of the results of `gyro` seeds 0 and 1 (benchmarks/results/
@@ -97,8 +97,9 @@ def gyro_prior_centre() -> list[float]:
 
 
 def short_foot_centre() -> list[float]:
-    """The co-design's prior centre with the heel ratio at SHORT_HEEL_RATIO, the rest the paper's foot."""
-    return prior_centre(GaitSpace(codesign="foot"), {"heel_ratio": SHORT_HEEL_RATIO})
+    """The package's own co-design centre at its short start (`foot_start = "short"`, the heel ratio at
+    foot_design.SHORT_HEEL_RATIO), given as `prior_centre` the way `codesign-short`'s rows were made."""
+    return [float(v) for v in RunConfig(gait=GaitSpace(codesign="foot")).problem("search").prior_centre()]
 
 
 CONFIGS = {
