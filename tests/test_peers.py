@@ -124,15 +124,18 @@ def test_every_method_starts_with_the_same_prior_designs_and_none_without_prior(
     assert not np.any(np.isclose(blind[:, 0], 1.0, rtol=0, atol=1e-9) & np.isclose(blind[:, 1], -1.0, rtol=0, atol=1e-9))
 
 
-def test_cmaes_starts_at_the_best_prior_design_with_the_prior_spread(tmp_path):
+@pytest.mark.parametrize("method", ["cmaes", "nevergrad"])
+def test_cmaes_and_nevergrad_start_at_the_best_prior_design_with_the_prior_spread(method, tmp_path):
+    # nevergrad: not the designs NGOpt would ask without the prior, which a suggested prior gave
     problem = PriorSphere(sphere, BOUNDS)
-    rows = _rows(problem, "cmaes", 20, 2, True, tmp_path)
-    prior, population = rows[:8], np.array([r.x for r in rows[8:]])  # 8 prior designs, then 12 (cma's popsize)
+    rows = _rows(problem, method, 20, 2, True, tmp_path)
+    prior, population = rows[:8], np.array([r.x for r in rows[8:]])  # 8 prior designs, then 12 of the method's
     best = min(prior, key=lambda r: r.objective).x
     centre = np.zeros(DIM)
     mean = population.mean(axis=0)
     assert np.linalg.norm(mean - best) < 0.5 * np.linalg.norm(mean - centre)
-    # step: the prior's spread (about 0.3 / sqrt(12) of the range), well below sigma0 = 0.25 of the range
+    # step: the prior's spread (about 0.3 / sqrt(12) of the range), well below cma's sigma0 of 0.25 and
+    # Nevergrad's 1/6 of the range
     assert np.median(population.std(axis=0)) / 10.0 < 0.15
 
 

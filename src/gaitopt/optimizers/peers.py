@@ -3,9 +3,10 @@
 Each runs by ask/tell on the unit box through the same Evaluator as gaitopt's own methods (the
 same budget accounting, run database, batches and resume), asking `batch_size` designs at a time
 (sao's batch by default). The problem's prior designs (initial.py) are their first trials:
-enqueued in Optuna, suggested in Nevergrad. Samplers are seeded from the run's seed, so a resumed
-run, answered from the run database, asks the same designs again and ends at exactly its budget.
-Optuna keeps its trials in memory only: the run database is the record.
+enqueued in Optuna; in Nevergrad walked first, its start then set at the best of them
+(run_nevergrad). Samplers are seeded from the run's seed, so a resumed run, answered from the
+run database, asks the same designs again and ends at exactly its budget. Optuna keeps its trials in
+memory only: the run database is the record.
 
 The packages are optional (`pip install 'gaitopt[peers]'`); Optuna's GP sampler also needs torch
 (`pip install 'gaitopt[gp]'`, which adds greenlet for its batched acquisition search).
@@ -25,7 +26,8 @@ import numpy as np
 
 from ..errors import InputError
 from .evaluator import BudgetExhausted, Evaluator
-from .initial import from_unit, planned_evaluations, prior_designs
+from ..problem.ranking import best as best_evaluation
+from .initial import from_unit, planned_evaluations, prior_designs, spread, to_unit
 from .sao import SaoOptions
 
 PEERS_INSTALL = "pip install 'gaitopt[peers]'"
@@ -162,22 +164,33 @@ def _metamodel_failures_fall_back(ng):
 def run_nevergrad(evaluator: Evaluator, seed: int, options: NevergradOptions | None = None, prior: bool = True) -> None:
     """A Nevergrad optimizer (NGOpt) on the unit box by ask/tell in batches, told the objective F.
 
-    Its budget is the run's planned evaluations and `num_workers` the batch size, which is what
-    NGOpt chooses its algorithm by; the parametrization's random state is seeded from `seed`.
+    Its budget is the run's planned evaluations less the prior designs, and `num_workers` the batch
+    size, which is what NGOpt chooses its algorithm by; the parametrization's random state is seeded
+    from `seed`. With prior designs, they are simulated first (one batch) and the parametrization
+    starts at the best of them with their spread (initial.spread, unit box) as its step, the start
+    run_cmaes gives CMA-ES; otherwise at the box's centre with Nevergrad's own step (a sixth of it).
+
+    The prior is not handed over by `optimizer.suggest`: NGOpt walks the suggested designs, but the
+    CMA-ES it runs in 16-D drops them (pycma refuses a second `tell` in one iteration and Nevergrad
+    discards that generation), so its search is then the no-prior search, a batch or three later.
     """
     options = options or NevergradOptions()
     ng = require("nevergrad", "nevergrad")
     if options.optimizer not in ng.optimizers.registry:
         raise InputError(f"nevergrad.optimizer: '{options.optimizer}' is not a Nevergrad optimizer")
     problem = evaluator.problem
-    parametrization = ng.p.Array(shape=(problem.dim,), lower=0.0, upper=1.0)
-    parametrization.random_state = np.random.RandomState(seed)
     planned = planned_evaluations(evaluator)
-    optimizer = ng.optimizers.registry[options.optimizer](parametrization=parametrization, budget=planned,
-                                                          num_workers=options.batch_size)
-    for u in prior_designs(problem, planned, seed, prior)[::-1]:  # suggestions are asked last in, first out
-        optimizer.suggest(u)
+    prior_u = prior_designs(problem, planned, seed, prior)
     try:
+        parametrization = ng.p.Array(shape=(problem.dim,), lower=0.0, upper=1.0)
+        if len(prior_u):
+            best = best_evaluation(evaluator.evaluate(from_unit(problem, prior_u), tag="nevergrad:prior"))
+            start = np.clip(to_unit(problem, best.x[None, :])[0], 0.0, 1.0)
+            parametrization = ng.p.Array(init=start, lower=0.0, upper=1.0).set_mutation(
+                sigma=max(spread(prior_u), 1e-3))
+        parametrization.random_state = np.random.RandomState(seed)
+        optimizer = ng.optimizers.registry[options.optimizer](
+            parametrization=parametrization, budget=max(planned - len(prior_u), 1), num_workers=options.batch_size)
         with _metamodel_failures_fall_back(ng):
             while True:
                 candidates = [optimizer.ask() for _ in range(options.batch_size)]
