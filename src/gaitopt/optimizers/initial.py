@@ -12,13 +12,15 @@ centres its prior on a gait that steps. They are the first part of sao's initial
 every other method is handed the very same designs first:
 
 - de: the first rows of its initial population;
-- cmaes: simulated first; the best becomes the mean and their spread the initial step;
+- cmaes, nevergrad: simulated first; the best becomes the mean (nevergrad: the parametrization's
+  start) and their spread the initial step;
 - random: its first block;
-- optuna-tpe, optuna-gp, nevergrad: their first trials (enqueued, suggested).
+- optuna-tpe, optuna-gp: their first trials (enqueued).
 
-With `prior=False` no method gets them: every method starts from a blind, space-filling design
-over the whole box, sao included. A problem without `prior_designs` offers none (sao then keeps its
-near-centre Latin hypercube as part of its own initial design).
+With `prior=False` no method gets them: every method starts blind, from its own initial design
+over the whole box (Latin hypercubes for sao, de and random, Optuna's random trials, cmaes and
+nevergrad at the box's centre). A problem without `prior_designs` offers none (sao then keeps
+its near-centre Latin hypercube as part of its own initial design).
 
 Designs move between problem units and the unit box [0, 1]^d with `to_unit` and `from_unit`.
 """
