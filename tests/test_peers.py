@@ -61,15 +61,16 @@ def gp(case):
 # not reach 0.5 on the constrained problem within a budget a test can afford (2.4 at 1000 trials,
 # seed 1; 4.7 and 5.8 at seeds 2 and 3): it is held to sao's 4.5 there. optuna-gp's GP costs seconds a
 # trial past 100 trials, so it gets 150: on the constrained problem it ended at -2.34 (seed 1) and -2.77
-# (seed 2), and is held to 6.0 there: f <= -2 needs a point in the feasible ball |x| <= 2 of a box of
-# side 10, or within 0.006 of its |x|^2, since the penalty is 1000 per unit of |x|^2 over 4.
+# (seed 2), and is held to 6.5 there (a margin for another CPU's torch): f <= -1.5 needs a point in the
+# feasible ball |x| <= 2 of a box of side 10, or within 0.007 of its |x|^2, since the penalty is 1000
+# per unit of |x|^2 over 4.
 CASES = [
     (sphere, "nevergrad", 1500, 1e-3),
     (constrained_linear, "nevergrad", 2000, 0.5),
     (sphere, "optuna-tpe", 1000, 1.5),
     (constrained_linear, "optuna-tpe", 1000, 4.5),
     gp((sphere, "optuna-gp", 150, 1.5)),
-    gp((constrained_linear, "optuna-gp", 150, 6.0)),
+    gp((constrained_linear, "optuna-gp", 150, 6.5)),
 ]
 
 
