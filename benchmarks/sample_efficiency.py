@@ -7,8 +7,9 @@ is a method with the problem's prior designs offered (`prior`, the same designs 
 see gaitopt/optimizers/initial.py) or not (`no-prior`), or a part of sao switched off (the
 ablation, with the prior, on the first objective only): `sao-no-trust-region`, `sao-no-local`,
 `sao-no-confidence-bound`, `sao-single-network`, `sao-refit-30` (30 epochs for each warm
-refit, half the default's), and one change rather than a removal, `sao-thompson` (the local points
-by Thompson sampling over the ensemble instead of by its lower confidence bound). Each run keeps
+refit, half the default's), and changes rather than removals: `sao-thompson` (the local points
+by Thompson sampling over the ensemble instead of by its lower confidence bound), `sao-spaced`
+(the local points at least a trust-region side apart) and `sao-lean` (a cheaper fit). Each run keeps
 its database in DIR/<foot>/<objective>/<prior|no-prior>/<variant>/seed<S>-budget<B>/run.db:
 running the command again resumes unfinished runs, only reads finished ones, and reuses each run's
 verification (verify.json beside it). Per variant, median [min - max] over seeds of:
@@ -84,6 +85,8 @@ def ablations(sao) -> dict:
         "sao-refit-30": dataclasses.replace(sao, surrogate=dataclasses.replace(sao.surrogate, refit_epochs=30)),
         # not a part switched off but one changed: local points by Thompson sampling over the ensemble
         "sao-thompson": dataclasses.replace(sao, local_choice="thompson"),
+        # a batch chosen for diversity: a round's local points at least one trust-region side apart
+        "sao-spaced": dataclasses.replace(sao, local_spacing=1.0),
         # the fit made cheaper: 64-row steps at every fit, and no refit for fewer than a round's new points
         "sao-lean": dataclasses.replace(sao, refit_every=sao.batch_size,
                                         surrogate=dataclasses.replace(sao.surrogate, minibatch_at_first_fit=False)),
@@ -454,7 +457,7 @@ def _spread(s: dict, fmt) -> str:
 COLOURS = {"sao": "tab:red", "de": "tab:blue", "cmaes": "tab:green", "random": "tab:gray", "optuna-tpe": "tab:orange",
            "optuna-gp": "tab:brown", "nevergrad": "tab:purple", "sao-no-trust-region": "tab:pink",
            "sao-no-local": "tab:olive", "sao-no-confidence-bound": "tab:cyan", "sao-single-network": "black",
-           "sao-refit-30": "goldenrod", "sao-thompson": "darkred"}
+           "sao-refit-30": "goldenrod", "sao-thompson": "darkred", "sao-spaced": "indigo"}
 
 
 def plot_ecdf(curves: dict, out: Path, budget: int, title: str, n_seeds: int, name: str = "ecdf.png") -> Path:

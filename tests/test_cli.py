@@ -159,9 +159,9 @@ def test_prior_from_centres_every_methods_prior_designs_on_the_given_gait(tmp_pa
 
 
 def test_fields_added_later_stay_out_of_a_run_identity_at_their_old_value():
-    """A run stored before `prior_centre`, `sao.local_choice`, `sao.refit_every` and the surrogate's
-    minibatch fields existed resumes: at the values that reproduce it they are not part of the
-    identity; at any other they are."""
+    """A run stored before `prior_centre`, `sao.local_choice`, `sao.local_spacing`, `sao.refit_every`
+    and the surrogate's minibatch fields existed resumes: at the values that reproduce it they are not
+    part of the identity; at any other they are."""
     from dataclasses import replace
 
     from gaitopt.config import RunConfig
@@ -169,13 +169,15 @@ def test_fields_added_later_stay_out_of_a_run_identity_at_their_old_value():
     default = RunConfig().identity()
     assert "prior_centre" not in default and "local_choice" not in default["sao"]
     assert "refit_every" not in default["sao"] and "minibatch" not in default["sao"]["surrogate"]
+    assert "local_spacing" not in default["sao"]
     assert "minibatch_at_first_fit" not in default["sao"]["surrogate"]
     sao = RunConfig().sao
-    lean = replace(sao, local_choice="thompson", refit_every=8,
+    lean = replace(sao, local_choice="thompson", local_spacing=1.0, refit_every=8,
                    surrogate=replace(sao.surrogate, minibatch=32, minibatch_at_first_fit=False))
     other = RunConfig(prior_centre=(1.0,) * 16, sao=lean).identity()
     assert other["prior_centre"] == [1.0] * 16 and other["sao"]["local_choice"] == "thompson"
     assert other["sao"]["refit_every"] == 8 and other["sao"]["surrogate"]["minibatch"] == 32
+    assert other["sao"]["local_spacing"] == 1.0
     assert other["sao"]["surrogate"]["minibatch_at_first_fit"] is False
 
 

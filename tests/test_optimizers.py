@@ -46,6 +46,9 @@ CASES = [
     # sao with its local points by Thompson sampling over the ensemble: the same tolerances
     (sphere, "sao-thompson", 300, 3.0),
     (constrained_linear, "sao-thompson", 250, 4.5),
+    # sao with a round's local points at least a trust-region side apart: the same tolerances
+    (sphere, "sao-spaced", 300, 3.0),
+    (constrained_linear, "sao-spaced", 250, 4.5),
     # sao with the cheaper fit (a refit every other round, 64-row steps at each fit): the same tolerances
     (sphere, "sao-lean", 300, 3.0),
     (constrained_linear, "sao-lean", 250, 4.5),
@@ -63,6 +66,8 @@ def test_method_finds_known_optimum(function, method, budget, tol):
         method, options = "sao", replace(FAST_SAO, local_choice="thompson")
     if method == "sao-lean":
         method, options = "sao", LEAN_SAO
+    if method == "sao-spaced":
+        method, options = "sao", replace(FAST_SAO, local_spacing=1.0)
     r = gaitopt.minimize(function, method=method, budget=budget, seed=1, bounds=BOUNDS, options=options)
     assert r.n_walks == budget == len(r.history)
     assert r.fun - optimum <= tol
@@ -219,6 +224,35 @@ def test_sao_bounded_searches_stay_in_the_trust_region_only_when_it_is_on(trust_
     inside = [bool(np.all(np.abs(p - best) <= length / 2 + 1e-12)) for p in bounded]
     assert bounded
     assert all(inside) if trust_region else not any(inside)
+
+
+@pytest.mark.parametrize("choice", ["lcb", "thompson"])
+def test_sao_local_spacing_keeps_a_rounds_local_points_that_far_apart(choice):
+    """With local_spacing s, every two local points of a round are at least s trust-region sides apart
+    (unit box); without it the best of the cloud sit closer together than that."""
+    from gaitopt.executors import SerialExecutor
+    from gaitopt.optimizers import Evaluator, MLPEnsemble
+    from gaitopt.optimizers.initial import to_unit
+    from gaitopt.optimizers.sao import propose_batch
+    from gaitopt.problem import FunctionProblem
+
+    problem = FunctionProblem(sphere, BOUNDS)
+    evaluator = Evaluator(problem, budget=30, executor=SerialExecutor())
+    evaluations = evaluator.evaluate(np.random.default_rng(0).uniform(-5.0, 5.0, (30, DIM)))
+    U = to_unit(problem, np.array([e.x for e in evaluations]))
+    ensemble = MLPEnsemble(TINY_SAO.surrogate, seed=0).fit(U, np.array([[e.objective] for e in evaluations]))
+    length = 0.2
+
+    def closest_local_pair(spacing):
+        options = replace(TINY_SAO, local_choice=choice, local_spacing=spacing)
+        points, tags = propose_batch(problem, evaluations, ensemble, options, np.random.default_rng(1), 8, length)
+        local = np.array([p for p, t in zip(points, tags) if t == "local"])
+        assert len(local) == options.local_points
+        D = np.linalg.norm(local[:, None] - local[None], axis=-1)
+        return D[np.triu_indices(len(local), 1)].min()
+
+    # 1.5 sides: about the median distance of two points of the cloud, so the spacing binds here
+    assert closest_local_pair(0.0) < 1.5 * length <= closest_local_pair(1.5)
 
 
 def test_a_given_prior_centre_is_the_first_design_as_given_and_the_default_one_as_mapped():

@@ -233,8 +233,8 @@ class RunConfig:
 #: a field is left out of a run's identity, so that the older runs still resume (dotted names).
 #: `robot.foot_start` then changed its default, to "short": a co-design run stored before it resumes
 #: with `[robot] foot_start = "paper"` (without it, a resume names `robot` as the difference).
-LATER_DEFAULTS = {"prior_centre": [], "sao.local_choice": "lcb", "sao.refit_every": 1, "sao.surrogate.minibatch": 64,
-                  "sao.surrogate.minibatch_at_first_fit": True, "robust.skipped_walks": "nominal",
+LATER_DEFAULTS = {"prior_centre": [], "sao.local_choice": "lcb", "sao.local_spacing": 0.0, "sao.refit_every": 1,
+                  "sao.surrogate.minibatch": 64, "sao.surrogate.minibatch_at_first_fit": True, "robust.skipped_walks": "nominal",
                   "robust.chance_measure": "penalty", "robot.foot_start": "paper"}
 
 
@@ -298,6 +298,7 @@ RANGES = {
     "sao.trust_min": (1e-4, 1.0),
     "sao.trust_max": (1e-3, 1.0),
     "sao.kappa": (0.0, 100.0),
+    "sao.local_spacing": (0.0, 10.0),
     "sao.refit_every": (1, MAX_BUDGET),
     "sao.de_popsize": (2, 1000),
     "sao.de_maxiter": (1, 100000),

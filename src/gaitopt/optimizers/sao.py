@@ -81,6 +81,13 @@ class SaoOptions:
     #: after another, each point the best of the cloud by that member alone (Thompson sampling over
     #: the ensemble: the points spread where the members disagree on where the optimum is).
     local_choice: str = "lcb"
+    #: Least distance between two local points of one round (unit box), as a fraction of the trust
+    #: region's side. 0: none (the default), and the best by the score sit close together (0.09 of
+    #: the unit box apart in the median, a stored paper-objective run, seed 2). Above 0, a point of
+    #: the cloud that near a local point already chosen is passed over for the next best, so the
+    #: round's local points spread out (a batch chosen for diversity); slots it leaves empty are
+    #: filled as before, without the spacing.
+    local_spacing: float = 0.0
     #: Refit the ensemble once at least this many evaluations have come in since its last fit (1:
     #: every round). In a racing run's last ~8 full-cost evaluations' worth of walks, a round shrinks
     #: to the few candidates the budget can still pay for in full, and each would otherwise refit
@@ -212,16 +219,20 @@ def propose_batch(problem, evaluations, ensemble, options: SaoOptions, rng, size
     else:
         cloud_score = lcb(cloud) if options.kappa > 0 else mean(cloud)
         queues = [iter(np.argsort(cloud_score))]
-    n_local, turn = 0, 0
+    n_local, turn, local = 0, 0, []
+    spacing = options.local_spacing * trust_length
     while n_local < options.local_points and len(chosen) < size - options.explore_points and queues:
         queue = queues[turn % len(queues)]
         j = next(queue, None)
         if j is None:
             queues.remove(queue)
             continue
+        if spacing > 0 and local and np.min(np.linalg.norm(np.asarray(local) - cloud[j], axis=1)) < spacing:
+            continue
         before = len(chosen)
         add(cloud[j], "local")
         if len(chosen) > before:
+            local.append(cloud[j])
             n_local += 1
             turn += 1
     candidates = qmc.LatinHypercube(d=dim, seed=rng).random(400)
