@@ -234,8 +234,8 @@ class RunConfig:
 #: `robot.foot_start` then changed its default, to "short": a co-design run stored before it resumes
 #: with `[robot] foot_start = "paper"` (without it, a resume names `robot` as the difference).
 LATER_DEFAULTS = {"prior_centre": [], "sao.local_choice": "lcb", "sao.local_spacing": 0.0, "sao.refit_every": 1,
-                  "sao.surrogate.minibatch": 64, "sao.surrogate.minibatch_at_first_fit": True, "robust.skipped_walks": "nominal",
-                  "robust.chance_measure": "penalty", "robot.foot_start": "paper"}
+                  "sao.surrogate.minibatch": 64, "sao.surrogate.minibatch_at_first_fit": True,
+                  "robust.skipped_walks": "nominal", "robust.chance_measure": "penalty", "robot.foot_start": "paper"}
 
 
 def without_later_defaults(d: dict, prefix: str = "") -> dict:
