@@ -227,7 +227,7 @@ def propose_batch(problem, evaluations, ensemble, options: SaoOptions, rng, size
         if j is None:
             queues.remove(queue)
             continue
-        if spacing > 0 and local and np.min(np.linalg.norm(np.asarray(local) - cloud[j], axis=1)) < spacing:
+        if spacing > 0 and not _far_enough(cloud[j], local, (), spacing):
             continue
         before = len(chosen)
         add(cloud[j], "local")
