@@ -9,7 +9,8 @@ ablation, with the prior, on the first objective only): `sao-no-trust-region`, `
 `sao-no-confidence-bound`, `sao-single-network`, `sao-refit-30` (30 epochs for each warm
 refit, half the default's), and changes rather than removals: `sao-thompson` (the local points
 by Thompson sampling over the ensemble instead of by its lower confidence bound), `sao-spaced`
-(the local points at least a trust-region side apart) and `sao-lean` (a cheaper fit). Each run keeps
+(the local points at least a trust-region side apart), `sao-ei` (the local points by expected
+improvement with the constraints over the ensemble) and `sao-lean` (a cheaper fit). Each run keeps
 its database in DIR/<foot>/<objective>/<prior|no-prior>/<variant>/seed<S>-budget<B>/run.db:
 running the command again resumes unfinished runs, only reads finished ones, and reuses each run's
 verification (verify.json beside it). Per variant, median [min - max] over seeds of:
@@ -87,6 +88,8 @@ def ablations(sao) -> dict:
         "sao-thompson": dataclasses.replace(sao, local_choice="thompson"),
         # a batch chosen for diversity: a round's local points at least one trust-region side apart
         "sao-spaced": dataclasses.replace(sao, local_spacing=1.0),
+        # a better acquisition: local points by expected improvement with the constraints
+        "sao-ei": dataclasses.replace(sao, local_choice="ei"),
         # the fit made cheaper: 64-row steps at every fit, and no refit for fewer than a round's new points
         "sao-lean": dataclasses.replace(sao, refit_every=sao.batch_size,
                                         surrogate=dataclasses.replace(sao.surrogate, minibatch_at_first_fit=False)),
@@ -457,7 +460,8 @@ def _spread(s: dict, fmt) -> str:
 COLOURS = {"sao": "tab:red", "de": "tab:blue", "cmaes": "tab:green", "random": "tab:gray", "optuna-tpe": "tab:orange",
            "optuna-gp": "tab:brown", "nevergrad": "tab:purple", "sao-no-trust-region": "tab:pink",
            "sao-no-local": "tab:olive", "sao-no-confidence-bound": "tab:cyan", "sao-single-network": "black",
-           "sao-refit-30": "goldenrod", "sao-thompson": "darkred", "sao-spaced": "indigo"}
+           "sao-refit-30": "goldenrod", "sao-thompson": "darkred", "sao-spaced": "indigo",
+           "sao-ei": "teal"}
 
 
 def plot_ecdf(curves: dict, out: Path, budget: int, title: str, n_seeds: int, name: str = "ecdf.png") -> Path:

@@ -49,6 +49,9 @@ CASES = [
     # sao with a round's local points at least a trust-region side apart: the same tolerances
     (sphere, "sao-spaced", 300, 3.0),
     (constrained_linear, "sao-spaced", 250, 4.5),
+    # sao with its local points by expected improvement with the constraints: the same tolerances
+    (sphere, "sao-ei", 300, 3.0),
+    (constrained_linear, "sao-ei", 250, 4.5),
     # sao with the cheaper fit (a refit every other round, 64-row steps at each fit): the same tolerances
     (sphere, "sao-lean", 300, 3.0),
     (constrained_linear, "sao-lean", 250, 4.5),
@@ -64,6 +67,8 @@ def test_method_finds_known_optimum(function, method, budget, tol):
     options = FAST_SAO if method == "sao" else None
     if method == "sao-thompson":
         method, options = "sao", replace(FAST_SAO, local_choice="thompson")
+    if method == "sao-ei":
+        method, options = "sao", replace(FAST_SAO, local_choice="ei")
     if method == "sao-lean":
         method, options = "sao", LEAN_SAO
     if method == "sao-spaced":
@@ -226,7 +231,7 @@ def test_sao_bounded_searches_stay_in_the_trust_region_only_when_it_is_on(trust_
     assert all(inside) if trust_region else not any(inside)
 
 
-@pytest.mark.parametrize("choice", ["lcb", "thompson"])
+@pytest.mark.parametrize("choice", ["lcb", "thompson", "ei"])
 def test_sao_local_spacing_keeps_a_rounds_local_points_that_far_apart(choice):
     """With local_spacing s, every two local points of a round are at least s trust-region sides apart
     (unit box); without it the best of the cloud sit closer together than that."""
@@ -253,6 +258,54 @@ def test_sao_local_spacing_keeps_a_rounds_local_points_that_far_apart(choice):
 
     # 1.5 sides: about the median distance of two points of the cloud, so the spacing binds here
     assert closest_local_pair(0.0) < 1.5 * length <= closest_local_pair(1.5)
+
+
+def test_expected_improvement_is_the_members_mean_gain_and_a_predicted_violation_gains_nothing():
+    from gaitopt.optimizers.sao import expected_improvement
+
+    incumbent = -100.0  # F = -Z_f: the best walked design went 100 mm
+    members = np.array([[-110.0, -90.0, -100.0, -130.0],  # each column: one design, five members' F
+                        [-110.0, -90.0, -100.0, 5000.0],  # 5000: this member predicts a violation
+                        [-110.0, -90.0, -100.0, 5000.0],
+                        [-110.0, -90.0, -100.0, 5000.0],
+                        [-110.0, -90.0, -100.0, 5000.0]])
+    gain = expected_improvement(members, incumbent)
+    # 10 mm further by every member; worse by every member; no better; 30 mm further, feasible by one in 5
+    assert gain == pytest.approx([10.0, 0.0, 0.0, 30.0 / 5])
+    # the gain falls as the probability of a violation rises, at the same predicted distance
+    risky = np.array([[-130.0] * (5 - k) + [5000.0] * k for k in range(5)]).T  # k of 5 members predict one
+    assert np.all(np.diff(expected_improvement(risky, incumbent)) < 0)
+
+
+def test_sao_local_points_by_expected_improvement_are_those_of_most_gain(monkeypatch):
+    """With local_choice "ei", the round's local points are the best of its cloud by the ensemble's
+    expected improvement on the best walked design, in that order, and not the confidence bound's best.
+    The cloud is recorded from the real perturbation function (wrapped, not replaced)."""
+    from gaitopt.executors import SerialExecutor
+    from gaitopt.optimizers import Evaluator, MLPEnsemble, sao
+    from gaitopt.optimizers.initial import to_unit
+    from gaitopt.problem import FunctionProblem
+
+    clouds = []
+    real_perturb = sao._perturb_subsets
+    monkeypatch.setattr(sao, "_perturb_subsets", lambda *a: clouds.append(real_perturb(*a)) or clouds[-1])
+    problem = FunctionProblem(sphere, BOUNDS)
+    evaluator = Evaluator(problem, budget=30, executor=SerialExecutor())
+    evaluations = evaluator.evaluate(np.random.default_rng(0).uniform(-5.0, 5.0, (30, DIM)))
+    U = to_unit(problem, np.array([e.x for e in evaluations]))
+    # five members, as the default has: with two, the best five by either score are the same here
+    options = replace(TINY_SAO, local_choice="ei", surrogate=replace(TINY_SAO.surrogate, n_models=5))
+    ensemble = MLPEnsemble(options.surrogate, seed=0).fit(U, np.array([[e.objective] for e in evaluations]))
+    points, tags = sao.propose_batch(problem, evaluations, ensemble, options, np.random.default_rng(1), 8, 0.2)
+    local = np.array([p for p, t in zip(points, tags) if t == "local"])
+    surrogate = sao._SurrogateObjective(problem, ensemble)
+    members = surrogate.members(clouds[0])
+    gain = sao.expected_improvement(members, surrogate.mean_and_spread(U)[0].min())
+    lcb = members.mean(axis=0) - options.kappa * members.std(axis=0)
+    k = options.local_points
+    assert len(local) == k and np.all(gain[np.argsort(-gain)[:k]] > 0)
+    np.testing.assert_array_equal(local, clouds[0][np.argsort(-gain, kind="stable")[:k]])
+    assert not np.array_equal(local, clouds[0][np.argsort(lcb)[:k]])
 
 
 def test_a_given_prior_centre_is_the_first_design_as_given_and_the_default_one_as_mapped():

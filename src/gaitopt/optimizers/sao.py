@@ -39,7 +39,7 @@ RESPONSE_CLIP = {
 
 
 #: The ways of picking the local points (`SaoOptions.local_choice`).
-LOCAL_CHOICES = ("lcb", "thompson")
+LOCAL_CHOICES = ("lcb", "thompson", "ei")
 
 
 @dataclass(frozen=True)
@@ -79,7 +79,9 @@ class SaoOptions:
     #: How the local points are picked from the perturbations of the best design: "lcb", the best
     #: by the lower confidence bound (by the mean when kappa is 0); "thompson", one ensemble member
     #: after another, each point the best of the cloud by that member alone (Thompson sampling over
-    #: the ensemble: the points spread where the members disagree on where the optimum is).
+    #: the ensemble: the points spread where the members disagree on where the optimum is); "ei",
+    #: the best by expected improvement with the constraints over the ensemble
+    #: (`expected_improvement`), ties (no member predicts a gain) broken by the confidence bound.
     local_choice: str = "lcb"
     #: Least distance between two local points of one round (unit box), as a fraction of the trust
     #: region's side. 0: none (the default), and the best by the score sit close together (0.09 of
@@ -156,6 +158,17 @@ def _de_minimum(fun, lower, upper, rng, options: SaoOptions, seeds: np.ndarray) 
     return np.clip(result.x, lower, upper)
 
 
+def expected_improvement(members: np.ndarray, incumbent: float) -> np.ndarray:
+    """(n,) expected improvement on `incumbent` of F as the ensemble predicts it (pure).
+
+    `members`: (n_models, n) F predicted by each member (lower is better), taken as draws of the
+    posterior. The result is the members' mean of max(0, incumbent - F_k). F carries the penalty of
+    the constraints (Eq. 15), so a member that predicts a violation predicts no gain: the mean is
+    the expected improvement with the constraints, their probability counted by the members.
+    """
+    return np.maximum(incumbent - np.asarray(members, dtype=float), 0.0).mean(axis=0)
+
+
 def _far_enough(u, chosen, data, min_dist=1e-3) -> bool:
     pts = [*chosen, *data]
     return not pts or np.min(np.linalg.norm(np.asarray(pts) - u, axis=1)) > min_dist
@@ -216,6 +229,11 @@ def propose_batch(problem, evaluations, ensemble, options: SaoOptions, rng, size
         m = members.mean(axis=0)
         cloud_score = m - options.kappa * members.std(axis=0)
         queues = [iter(np.argsort(members[k])) for k in rng.permutation(len(members))]
+    elif options.local_choice == "ei":
+        members = surrogate.members(cloud)
+        cloud_score = members.mean(axis=0) - options.kappa * members.std(axis=0)
+        incumbent = float(np.min(mean(data_u)))  # the best the ensemble's mean gives a walked design
+        queues = [iter(np.lexsort((cloud_score, -expected_improvement(members, incumbent))))]
     else:
         cloud_score = lcb(cloud) if options.kappa > 0 else mean(cloud)
         queues = [iter(np.argsort(cloud_score))]
