@@ -162,9 +162,10 @@ def expected_improvement(members: np.ndarray, incumbent: float) -> np.ndarray:
     """(n,) expected improvement on `incumbent` of F as the ensemble predicts it (pure).
 
     `members`: (n_models, n) F predicted by each member (lower is better), taken as draws of the
-    posterior. The result is the members' mean of max(0, incumbent - F_k). F carries the penalty of
-    the constraints (Eq. 15), so a member that predicts a violation predicts no gain: the mean is
-    the expected improvement with the constraints, their probability counted by the members.
+    posterior. The result is the members' mean of max(0, incumbent - F_k). F = -Z_f + gamma * P
+    (Eq. 16) carries the constraints' penalty P (Eq. 15), so a member that predicts a violation
+    predicts no gain: the mean is the expected improvement with the constraints, their probability
+    counted by the members.
     """
     return np.maximum(incumbent - np.asarray(members, dtype=float), 0.0).mean(axis=0)
 
