@@ -225,18 +225,14 @@ def propose_batch(problem, evaluations, ensemble, options: SaoOptions, rng, size
     if options.kappa > 0:
         add(_de_minimum(lcb, lo, hi, rng, options, seeds), "confidence-bound")
     cloud = _perturb_subsets(best, trust_length, 500, rng)
+    members = surrogate.members(cloud)
+    cloud_score = members.mean(axis=0) - options.kappa * members.std(axis=0)  # lcb; the mean at kappa 0
     if options.local_choice == "thompson":
-        members = surrogate.members(cloud)
-        m = members.mean(axis=0)
-        cloud_score = m - options.kappa * members.std(axis=0)
         queues = [iter(np.argsort(members[k])) for k in rng.permutation(len(members))]
     elif options.local_choice == "ei":
-        members = surrogate.members(cloud)
-        cloud_score = members.mean(axis=0) - options.kappa * members.std(axis=0)
         incumbent = float(np.min(mean(data_u)))  # the best the ensemble's mean gives a walked design
         queues = [iter(np.lexsort((cloud_score, -expected_improvement(members, incumbent))))]
     else:
-        cloud_score = lcb(cloud) if options.kappa > 0 else mean(cloud)
         queues = [iter(np.argsort(cloud_score))]
     n_local, turn, local = 0, 0, []
     spacing = options.local_spacing * trust_length
