@@ -207,20 +207,27 @@ def test_sao_refits_once_refit_every_new_evaluations_are_in(monkeypatch):
     assert sizes == list(range(n0, budget, 16))
 
 
-@pytest.mark.parametrize("trust_region", [True, False])
-def test_sao_bounded_searches_stay_in_the_trust_region_only_when_it_is_on(trust_region):
+def _sphere_round(surrogate=TINY_SAO.surrogate):
+    """What one sao round is proposed from: the 16-D sphere problem, 30 uniform designs walked on it,
+    their unit-box coordinates, and an ensemble fitted to them."""
     from gaitopt.executors import SerialExecutor
     from gaitopt.optimizers import Evaluator, MLPEnsemble
     from gaitopt.optimizers.initial import to_unit
-    from gaitopt.optimizers.sao import propose_batch
     from gaitopt.problem import FunctionProblem
 
     problem = FunctionProblem(sphere, BOUNDS)
     evaluator = Evaluator(problem, budget=30, executor=SerialExecutor())
-    rng = np.random.default_rng(0)
-    evaluations = evaluator.evaluate(rng.uniform(-5.0, 5.0, (30, DIM)))
+    evaluations = evaluator.evaluate(np.random.default_rng(0).uniform(-5.0, 5.0, (30, DIM)))
     U = to_unit(problem, np.array([e.x for e in evaluations]))
-    ensemble = MLPEnsemble(TINY_SAO.surrogate, seed=0).fit(U, np.array([[e.objective] for e in evaluations]))
+    ensemble = MLPEnsemble(surrogate, seed=0).fit(U, np.array([[e.objective] for e in evaluations]))
+    return problem, evaluations, U, ensemble
+
+
+@pytest.mark.parametrize("trust_region", [True, False])
+def test_sao_bounded_searches_stay_in_the_trust_region_only_when_it_is_on(trust_region):
+    from gaitopt.optimizers.sao import propose_batch
+
+    problem, evaluations, U, ensemble = _sphere_round()
     best = U[int(np.argmin([e.objective for e in evaluations]))]
     length = 0.02
     options = replace(TINY_SAO, trust_region=trust_region)
@@ -235,17 +242,9 @@ def test_sao_bounded_searches_stay_in_the_trust_region_only_when_it_is_on(trust_
 def test_sao_local_spacing_keeps_a_rounds_local_points_that_far_apart(choice):
     """With local_spacing s, every two local points of a round are at least s trust-region sides apart
     (unit box); without it the best of the cloud sit closer together than that."""
-    from gaitopt.executors import SerialExecutor
-    from gaitopt.optimizers import Evaluator, MLPEnsemble
-    from gaitopt.optimizers.initial import to_unit
     from gaitopt.optimizers.sao import propose_batch
-    from gaitopt.problem import FunctionProblem
 
-    problem = FunctionProblem(sphere, BOUNDS)
-    evaluator = Evaluator(problem, budget=30, executor=SerialExecutor())
-    evaluations = evaluator.evaluate(np.random.default_rng(0).uniform(-5.0, 5.0, (30, DIM)))
-    U = to_unit(problem, np.array([e.x for e in evaluations]))
-    ensemble = MLPEnsemble(TINY_SAO.surrogate, seed=0).fit(U, np.array([[e.objective] for e in evaluations]))
+    problem, evaluations, _, ensemble = _sphere_round()
     length = 0.2
 
     def closest_local_pair(spacing):
@@ -281,21 +280,14 @@ def test_sao_local_points_by_expected_improvement_are_those_of_most_gain(monkeyp
     """With local_choice "ei", the round's local points are the best of its cloud by the ensemble's
     expected improvement on the best walked design, in that order, and not the confidence bound's best.
     The cloud is recorded from the real perturbation function (wrapped, not replaced)."""
-    from gaitopt.executors import SerialExecutor
-    from gaitopt.optimizers import Evaluator, MLPEnsemble, sao
-    from gaitopt.optimizers.initial import to_unit
-    from gaitopt.problem import FunctionProblem
+    from gaitopt.optimizers import sao
 
     clouds = []
     real_perturb = sao._perturb_subsets
     monkeypatch.setattr(sao, "_perturb_subsets", lambda *a: clouds.append(real_perturb(*a)) or clouds[-1])
-    problem = FunctionProblem(sphere, BOUNDS)
-    evaluator = Evaluator(problem, budget=30, executor=SerialExecutor())
-    evaluations = evaluator.evaluate(np.random.default_rng(0).uniform(-5.0, 5.0, (30, DIM)))
-    U = to_unit(problem, np.array([e.x for e in evaluations]))
     # five members, as the default has: with two, the best five by either score are the same here
     options = replace(TINY_SAO, local_choice="ei", surrogate=replace(TINY_SAO.surrogate, n_models=5))
-    ensemble = MLPEnsemble(options.surrogate, seed=0).fit(U, np.array([[e.objective] for e in evaluations]))
+    problem, evaluations, U, ensemble = _sphere_round(options.surrogate)
     points, tags = sao.propose_batch(problem, evaluations, ensemble, options, np.random.default_rng(1), 8, 0.2)
     local = np.array([p for p, t in zip(points, tags) if t == "local"])
     surrogate = sao._SurrogateObjective(problem, ensemble)
