@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import base64
 import dataclasses
+import html
 import fcntl
 import io
 import json
@@ -463,3 +464,72 @@ def test_viewer_without_display_says_so_and_points_to_video(monkeypatch, capsys)
     assert main(["view"]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "no display" in lines[0] and "gaitopt video" in lines[0]
+
+
+@pytest.fixture(scope="module")
+def robust_run(tmp_path_factory):
+    """A tiny robust run (walking required, K = 2, 2 hold-out draws) around the default gait, which slides
+    more than a third of its distance: no evaluation meets the chance constraint. Its printed result too."""
+    root = tmp_path_factory.mktemp("robust")
+    config = root / "robust.toml"
+    config.write_text("[robust]\nstages = [1, 2]\nholdout_top = 2\nholdout_draws = 2\n[bounds]\n"
+                      + "".join(f"{n} = [{v - 0.2:.3f}, {v + 0.2:.3f}]\n" for n, v in zip(PARAMETER_NAMES, DEFAULT_GAIT)))
+    out = root / "run"
+    rc = main(["optimize", "--method", "random", "--budget", "6", "--workers", "serial", "--config", str(config),
+               "--out", str(out), "--no-report", "--no-verify"])
+    assert rc == 0
+    return out
+
+
+def test_a_robust_run_with_no_chance_feasible_evaluation_is_labelled_as_what_it_is(robust_run, capsys):
+    """The printed result and the report name each constraint set: Eq. 11-14 judged on the nominal walk by
+    the paper's bounds, walking required on the same walk, the chance constraint on the hold-out walks;
+    the banner says how the result was chosen; Fig. 5 draws the run's progress, not an empty plot."""
+    capsys.readouterr()
+    assert main(["optimize", "--out", str(robust_run), "--no-report", "--no-verify", "--method", "random",
+                 "--budget", "6", "--workers", "serial", "--config", str(robust_run.parent / "robust.toml")]) == 0
+    printed = capsys.readouterr().out
+    runset = find_runs(robust_run)
+    run, row = runset.best()
+    assert not any(r.feasible for r in run.rows if r.status == "ok")  # the case under test
+    page = write_report(robust_run, video=False)
+    facts = json.loads((page.parent / "report.json").read_text())
+    m = facts["metrics"]
+    paper_ok = (abs(m["lateral_mm"]) <= 20 and abs(m["yaw_deg"]) <= 5 and m["samples"] == 240
+                and m["com_height_mm"] >= m["start_com_height_mm"] - 25.1)
+    judged = facts["judged"]
+    eq = "nominal walk: Eq. 11-14 (straight, upright, no fall)"
+    assert judged[eq].startswith("holds" if paper_ok else "fails")
+    walking_ok = (m["steps"] >= 5 and m["air_fraction"] >= 0.5 and m["clearance_mm"] >= 5.0
+                  and m["slip_mm"] <= max(m["forward_mm"], 0.0) / 3)
+    assert judged["nominal walk: walking required"].startswith(
+        "holds" if walking_ok else "fails")
+    chance = [k for k in judged if k.startswith("hold-out: chance constraint")]
+    assert len(chance) == 1 and judged[chance[0]].startswith("fails") and "of 3 feasible" in judged[chance[0]]
+    assert "of 3 walks" in chance[0]
+    assert "search: chance constraint" in " ".join(judged) and not any("P = 0" in k for k in judged)
+    text = page.read_text()
+    assert "Eq. 11-14 all hold" not in text and "smallest penalized objective" not in text
+    assert "on the nominal walk and 2 hold-out draws" in facts["chosen_by"]
+    assert html.escape(facts["chosen_by"]) in text
+    for what in (eq, chance[0]):  # the printed table uses the report's words and values
+        assert re.search(re.escape(what) + r"\s+" + re.escape(judged[what]), printed), what
+    assert "feasible  " not in printed.split("how it is judged")[0]
+    fig = figures.convergence_figure(runset)
+    top, bottom = fig.axes[:2]
+    assert "robust score" in top.get_ylabel() and "share" in bottom.get_ylabel()
+    steps = [ln for ln in top.get_lines() if len(ln.get_xdata()) > 1]
+    assert steps and np.nanmin(steps[0].get_ydata()) == pytest.approx(min(r.objective for r in run.rows))
+
+
+def test_a_paper_run_prints_the_nominal_walks_constraints_under_their_names(runs_dir, capsys):
+    """A finished paper-objective run reprints its result: Eq. 11-14 of its nominal walk, no walking row
+    (the paper's problem has none), its F, no hold-out rows."""
+    capsys.readouterr()
+    assert main(["optimize", "--objective", "paper", "--method", "random", "--budget", str(BUDGET), "--workers",
+                 "serial", "--config", str(runs_dir / "narrow.toml"), "--out", str(runs_dir / "random"),
+                 "--no-report", "--no-verify"]) == 0
+    printed = capsys.readouterr().out
+    assert "nominal walk: Eq. 11-14 (straight, upright, no fall)" in printed
+    assert "walking required" not in printed and "hold-out" not in printed
+    assert "nominal walk: F = -Z_f + 1000 P (Eq. 16), mm" in printed

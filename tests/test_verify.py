@@ -5,10 +5,10 @@ import pytest
 
 import gaitopt
 from gaitopt.problem.defaults import DEFAULT_GAIT
-from gaitopt.problem.problem import GaitProblem, RobustGaitProblem
+from gaitopt.problem.problem import COM_DROP_LIMIT_MM, GaitProblem, RobustGaitProblem, WalkingConstraints
 from gaitopt.simulation import SimSettings
 from gaitopt.simulation.perturbations import PerturbationRanges, draw_perturbations, only_factor, play_operator
-from gaitopt.verify import verify_design
+from gaitopt.verify import breaks_rows, verify_design, what_breaks
 
 
 def test_verify_reports_the_model_form_check_and_each_factor():
@@ -65,3 +65,40 @@ def test_verify_is_reproducible_and_reports_spreads():
     assert a["verdict"] == ("robust" if a["feasible_rate"] >= 0.8 and checks else "fragile")
     s = a["forward_mm"]
     assert s["p5"] <= s["median"] <= s["p95"]
+    # What breaks: each walk's failed constraints are those its metrics violate, by the paper's bounds.
+    for w in a["perturbed"]:
+        by_hand = {"lateral": abs(w["lateral_mm"]) > 20.0, "yaw": abs(w["yaw_deg"]) > 5.0,
+                   "height": w["com_height_mm"] < w["start_com_height_mm"] - COM_DROP_LIMIT_MM,
+                   "samples": w["samples"] != 240}
+        assert w["failed"] == [k for k, bad in by_hand.items() if bad]
+        assert (not w["failed"]) == w["feasible"]
+    assert a["breaks"]["feasible_rate"] == a["feasible_rate"]
+    assert a["survival_rate"] == a["feasible_rate"]  # the paper's problem: surviving is being feasible
+
+
+def test_constraint_violations_name_each_constraint_in_its_unit():
+    """A walk 25 mm off line, with 3 steps and 50 mm of slip over 90 mm: v_lateral 5 mm, v_steps 2 landings,
+    v_slip 50 - 90 / 3 = 20 mm; P is their sum; the paper's problem sees only the lateral one."""
+    m = {"lateral_mm": 25.0, "yaw_deg": -2.0, "com_height_mm": 220.0, "start_com_height_mm": 229.6, "samples": 240,
+         "steps": 3, "air_fraction": 0.6, "clearance_mm": 7.0, "slip_mm": 50.0, "forward_mm": 90.0}
+    walking = GaitProblem(walking=WalkingConstraints())
+    v = walking.constraint_violations(m)
+    assert list(v) == ["lateral", "yaw", "height", "samples", "steps", "air", "clearance", "slip"]
+    assert v["lateral"] == pytest.approx(5.0) and v["steps"] == 2.0 and v["slip"] == pytest.approx(20.0)
+    assert v["yaw"] == v["height"] == v["samples"] == v["air"] == v["clearance"] == 0.0
+    assert walking.penalty(m) == pytest.approx(27.0)
+    assert GaitProblem().constraint_violations(m) == {"lateral": pytest.approx(5.0), "yaw": 0.0, "height": 0.0,
+                                                      "samples": 0.0}
+    assert "max_slip" in GaitProblem(max_slip_mm=40.0).constraint_violations(m)
+
+
+def test_what_breaks_counts_each_constraint_its_sole_failures_and_survival():
+    failed = [["slip"], ["slip", "yaw"], [], ["samples", "height", "slip"], ["air"]]
+    b = what_breaks(failed, ["lateral", "yaw", "height", "samples", "steps", "air", "clearance", "slip"])
+    assert b["walks"] == 5 and b["failed"]["slip"] == 3 and b["only_cause"]["slip"] == 1
+    assert b["failed"]["yaw"] == 1 and b["only_cause"]["yaw"] == 0 and b["only_cause"]["air"] == 1
+    assert b["feasible_rate"] == pytest.approx(1 / 5)
+    assert b["survival_rate"] == pytest.approx(3 / 5)  # walks 1, 3 and 5 break no Eq. 11-14 constraint
+    rows = breaks_rows(b)
+    assert [r[0] for r in rows] == ["slip", "air", "height", "samples", "yaw"]
+    assert rows[0][2:] == (3, 1)

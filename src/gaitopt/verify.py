@@ -11,6 +11,12 @@ gait is re-simulated
    `factor_draws` draws, each keeping only that factor, and the factor that breaks the gait most),
 5. under lateral pushes of growing impulse on the torso: the largest impulse survived, in N*s.
 
+What breaks (`what_breaks`): for every perturbed walk, which constraints fail
+(problem.CONSTRAINT_LABELS); per constraint, in how many walks it fails and in how many it is the
+only cause; and the survival rate, the share of walks that meet the paper's Eq. 11-14 (no fall,
+straight, upright) beside `feasible_rate`, the share that meets every constraint of the problem
+(walking required included, for the default problem).
+
 A gait given as joint frames (gait.frames: a ZMP walk) gets the same checks, except the `design`
 factor: it perturbs Eq. 1's coefficients, which frames do not have, so it is skipped (absent from
 `by_factor`, not applied in the joint draws; `skipped_factors` says why); trim and backlash still
@@ -34,7 +40,8 @@ from pathlib import Path
 import numpy as np
 
 from .executors.cores import available_cores
-from .problem.problem import GaitProblem, com_height_min_mm
+from .problem.problem import (CONSTRAINT_LABELS, GAMMA, PAPER_CONSTRAINTS, PAPER_FORWARD_MM, WALKING_CONSTRAINTS,
+                              GaitProblem, com_height_min_mm)
 from .problem.ranking import rank_key, ranked
 from .simulation.perturbations import FACTORS, Perturbation, PerturbationRanges, draw_perturbations, only_factor
 from .simulation.trajectory import Trajectory
@@ -133,6 +140,36 @@ def skipped_factors(problem: GaitProblem) -> dict:
     return {} if problem.space.design_noise_applies else {"design": FRAMES_SKIP_DESIGN}
 
 
+def violated(problem: GaitProblem, walks) -> list[list[str]]:
+    """For each scored walk, the names of the constraints it fails (problem.CONSTRAINT_LABELS order)."""
+    return [[name for name, v in problem.constraint_violations(w).items() if v > 0.0] for w in walks]
+
+
+def what_breaks(failed: list[list[str]], constraints) -> dict:
+    """What breaks a gait under perturbation, from each walk's failed constraints (pure).
+
+    failed: per walk, the names of the constraints it fails; constraints: every constraint checked.
+    Returns {"walks": n, "failed": {name: walks it fails}, "only_cause": {name: walks in which it is
+    the only one failing}, "survival_rate": share of walks that fail none of Eq. 11-14
+    (PAPER_CONSTRAINTS: no fall, straight, upright), "feasible_rate": share that fail none}.
+    """
+    n = len(failed)
+    counts = {name: sum(name in f for f in failed) for name in constraints}
+    only = {name: sum(f == [name] for f in failed) for name in constraints}
+    share = (lambda k: k / n) if n else (lambda k: float("nan"))
+    return {"walks": n, "failed": counts, "only_cause": only,
+            "survival_rate": share(sum(not set(f) & set(PAPER_CONSTRAINTS) for f in failed)),
+            "feasible_rate": share(sum(not f for f in failed))}
+
+
+def breaks_rows(breaks: dict) -> list[tuple[str, str, int, int]]:
+    """(name, what it asks, walks it fails, walks it alone fails) of each constraint that fails any walk,
+    the most failed first: the rows of the "what breaks" table of `gaitopt verify` and the report."""
+    rows = [(name, CONSTRAINT_LABELS.get(name, name), int(k), int(breaks["only_cause"].get(name, 0)))
+            for name, k in breaks["failed"].items() if k]
+    return sorted(rows, key=lambda r: (-r[2], -r[3], r[0]))
+
+
 def verify_design(problem: GaitProblem, x, draws: int = VERIFY_DRAWS, seed: int = VERIFY_SEED,
                   factor_draws: int = VERIFY_FACTOR_DRAWS, progress=None) -> dict:
     """Re-simulate x (problem units, deg) under the checks of the module docstring; a JSON-ready report.
@@ -171,6 +208,8 @@ def verification(problem: GaitProblem, x, draws: int = VERIFY_DRAWS, seed: int =
     perturbations = draw_perturbations(draws, model.nbody, model.nu, seed)
     runs = _walk_all(problem, x, perturbations[:draws], tick)
     rate = float(np.mean([r["feasible"] for r in runs])) if runs else float("nan")
+    failed = violated(problem, runs)
+    breaks = what_breaks(failed, problem.constraint_violations(nominal))
     by_factor = {}
     for factor in factors_for(problem):
         factor_runs = _walk_all(problem, x, [only_factor(p, factor) for p in perturbations[:factor_draws]], tick)
@@ -193,6 +232,8 @@ def verification(problem: GaitProblem, x, draws: int = VERIFY_DRAWS, seed: int =
         "contact_model_change": contact_change,
         "contact_model_within_tolerance": contact_ok,
         "feasible_rate": rate,
+        "survival_rate": breaks["survival_rate"],
+        "breaks": breaks,
         "by_factor": by_factor,
         "skipped_factors": skipped_factors(problem),
         "weakest_factor": weakest,
@@ -202,7 +243,7 @@ def verification(problem: GaitProblem, x, draws: int = VERIFY_DRAWS, seed: int =
     }
     for key in SPREAD_KEYS:
         report[key] = _spread([r[key] for r in runs])
-    report["perturbed"] = [scalars(r) for r in runs]
+    report["perturbed"] = [{**scalars(r), "failed": f} for r, f in zip(runs, failed)]
     return report, nominal_walk
 
 
@@ -240,14 +281,60 @@ def read_nominal_walk(verify_json: str | Path, problem: GaitProblem, x):
     return walk, path, why
 
 
-def choose_result(judged, evaluations, top: int, draws: int, nthread: int = 1, cached: dict | None = None) -> dict:
+def _holds(violations: dict, names) -> str:
+    bad = [n for n in names if violations.get(n, 0.0) > 0.0]
+    return "fails: " + ", ".join(bad) if bad else "holds"
+
+
+def result_rows(problem: GaitProblem, nominal: dict, search: dict | None = None,
+                holdout: dict | None = None) -> list[tuple[str, str, str]]:
+    """(what, gaitopt's value, the paper's) of how a result is judged, in the same words for `gaitopt optimize`'s
+    table and the report, each constraint set under its own name.
+
+    nominal: the metrics of the nominal walk at the verify setting, judged by the paper's Eq. 11-14 and, when the
+    problem requires it, by walking required, and its F of Eq. 16; search: the result's own evaluation in the
+    search ({"objective", "feasible"} and, for a robust problem, "walks_feasible_share", "n_walks"); holdout: its
+    robust score on the nominal walk and the hold-out draws (verify.holdout_choice's "score").
+    """
+    single = problem.single_walk()
+    v = single.constraint_violations(nominal)
+    f = -float(nominal["forward_mm"]) + GAMMA * sum(v.values())
+    rows = [("nominal walk: Eq. 11-14 (straight, upright, no fall)", _holds(v, PAPER_CONSTRAINTS), "holds")]
+    if single.walking is not None:
+        rows.append(("nominal walk: walking required", _holds(v, WALKING_CONSTRAINTS), "-"))
+    rows.append(("nominal walk: F = -Z_f + 1000 P (Eq. 16), mm", f"{f:.3f}", f"{-PAPER_FORWARD_MM:.3f}"))
+    robust = hasattr(problem, "chance")
+    if search is not None:
+        if robust:
+            rows.append((f"search: robust score -Z_f p{problem.quantile * 100:g} + 1000 P_chance, mm",
+                         f"{float(search['objective']):.3f}", "-"))
+            share = search.get("walks_feasible_share")
+            ran = search.get("n_walks")
+            rows.append((f"search: chance constraint, >= {problem.chance * 100:g} % of {problem.walks_per_evaluation} "
+                         "walks", ("holds" if search["feasible"] else "fails")
+                         + (f", {share * 100:.0f} % of {ran} walks run feasible" if share is not None else ""), "-"))
+        else:
+            rows.append(("search: F at the search setting, mm", f"{float(search['objective']):.3f}", "-"))
+    if holdout is not None:
+        n = int(holdout["n_walks"])
+        rows.append((f"hold-out: robust score -Z_f p{problem.quantile * 100:g} + 1000 P_chance, mm",
+                     f"{float(holdout['objective']):.3f}", "-"))
+        rows.append((f"hold-out: chance constraint, >= {problem.chance * 100:g} % of {n} walks (nominal + draws)",
+                     f"{'holds' if holdout['feasible'] else 'fails'}, "
+                     f"{round(holdout['walks_feasible_share'] * n)} of {n} feasible", "-"))
+    return rows
+
+
+def choose_result(judged, evaluations, top: int, draws: int, nthread: int = 1, cached: dict | None = None,
+                  progress=None) -> dict:
     """The result of a run at the verify setting; `judged` is the run's problem at that setting.
 
     A robust problem: the best of the run's `top` best evaluations (ranking.rank_key) by the robust
     score on the nominal walk and `draws` hold-out draws (`holdout_choice`; `cached`, a stored
     earlier choice of the same candidates and draws, is used as it is). Otherwise, or with no
     hold-out draws: the run's best, its nominal walk at the verify setting.
-    Returns {"x", "feasible", "objective", "nominal" (scalar metrics), "by", "holdout" (or None)}.
+    Returns {"x", "feasible", "objective", "nominal" (scalar metrics), "by", "holdout" (or None)};
+    `progress(done, total)` is called in walks while the hold-out walks run.
     """
     ok = ranked(e for e in evaluations if getattr(e, "status", "ok") == "ok")
     if not ok:
@@ -260,20 +347,20 @@ def choose_result(judged, evaluations, top: int, draws: int, nthread: int = 1, c
                 "by": "the search's best, walked at the verify setting"}
     seqs = [int(e.seq) for e in ok[:top]]
     if not cached or cached.get("seqs") != seqs or cached.get("draws") != draws:
-        cached = holdout_choice(judged, ok[:top], draws, nthread=nthread)
+        cached = holdout_choice(judged, ok[:top], draws, nthread=nthread, progress=progress)
     pick = cached["chosen"]
     score = pick["score"]
     return {"x": np.asarray(pick["x"], dtype=float), "feasible": bool(score["feasible"]),
             "objective": float(score["objective"]), "nominal": score["nominal"], "score": score, "holdout": cached,
-            "by": f"the best of the search's top {len(seqs)} on {draws} hold-out draws"}
+            "by": f"the best of the search's top {len(seqs)} on the nominal walk and {draws} hold-out draws"}
 
 
-def holdout_choice(problem, candidates, draws: int, nthread: int = 1) -> dict:
+def holdout_choice(problem, candidates, draws: int, nthread: int = 1, progress=None) -> dict:
     """The run's result: the best of `candidates` (rows with x and seq) by the robust score of
     `problem` (a RobustGaitProblem at the verify setting) over the nominal walk and `draws` hold-out
     draws, a stream no batch of the search used. JSON-ready: every candidate's score and the choice."""
     candidates = list(candidates)
-    scores = problem.holdout_scores([c.x for c in candidates], draws, nthread=nthread)
+    scores = problem.holdout_scores([c.x for c in candidates], draws, nthread=nthread, progress=progress)
     table = [{"seq": int(c.seq), "x": [float(v) for v in c.x], "score": s} for c, s in zip(candidates, scores)]
     chosen = min(table, key=lambda t: rank_key(t["score"]["feasible"], t["score"]["objective"], t["seq"]))
     return {"seqs": [t["seq"] for t in table], "draws": int(draws), "settings": problem.describe(),

@@ -17,11 +17,12 @@ from .common import (add_gait_arguments, add_progress_argument, check_out_dir, f
                      frames_verify_path, load_gait, parse_number, print_json, progress_bar, servo_overrides,
                      shows_progress, with_prior_from, write_json)
 from ..optimizers.minimize import METHODS
+from ..problem.problem import PAPER_FORWARD_MM, PAPER_LATERAL_MM, PAPER_YAW_DEG
 from ..problem.ranking import total_walks
-from ..verify import VERIFY_DRAWS, VERIFY_FACTOR_DRAWS, VERIFY_SEED
+from ..verify import VERIFY_DRAWS, VERIFY_FACTOR_DRAWS, VERIFY_SEED, breaks_rows, result_rows
 
 #: The paper's optimum (section 4): X_f, Z_f, R_f in mm, mm, deg.
-PAPER = {"lateral_mm": 0.044, "forward_mm": 177.96, "yaw_deg": 1.203, "com_height_mm": None}
+PAPER = {"lateral_mm": PAPER_LATERAL_MM, "forward_mm": PAPER_FORWARD_MM, "yaw_deg": PAPER_YAW_DEG, "com_height_mm": None}
 
 
 def register(sub) -> None:
@@ -62,6 +63,7 @@ def register(sub) -> None:
     p.add_argument("--no-report", action="store_true")
     p.add_argument("--no-verify", action="store_true")
     p.add_argument("--json", action="store_true", help="last line: one JSON object")
+    add_progress_argument(p)
     p.set_defaults(func=cmd_optimize)
 
     p = sub.add_parser("verify", help="re-simulate a gait at dt/2, under the other contact model and perturbations")
@@ -120,7 +122,9 @@ def _command_line() -> str:
     return " ".join(shlex.quote(a) for a in ["gaitopt", *sys.argv[1:]])
 
 
-def _table(metrics: dict, feasible: bool) -> str:
+def _table(metrics: dict, judged_rows) -> str:
+    """The printed result: the nominal walk's metrics beside the paper's, then how it is judged
+    (verify.result_rows, the report's words)."""
     rows = [("X_f lateral", "lateral_mm", "mm"), ("Z_f forward", "forward_mm", "mm"), ("R_f yaw", "yaw_deg", "deg"),
             ("Y_f CoM height", "com_height_mm", "mm")]
     lines = [f"{'':16} {'gaitopt':>10} {'paper':>10}", f"{'-' * 16} {'-' * 10} {'-' * 10}"]
@@ -128,12 +132,26 @@ def _table(metrics: dict, feasible: bool) -> str:
         paper = PAPER.get(key)
         ours = metrics.get(key, math.nan)
         lines.append(f"{label:16} {ours:10.3f} {('%.3f' % paper) if paper is not None else '-':>10}  {unit}")
-    lines.append(f"{'feasible':16} {str(feasible):>10} {'True':>10}")
     lines.append(f"{'foot slip':16} {metrics.get('slip_mm', math.nan):10.1f} {'-':>10}  mm")
     lines.append(f"{'steps':16} {metrics.get('steps', 0):10d} {'-':>10}")
     lines.append(f"{'a foot in air':16} {metrics.get('air_fraction', math.nan) * 100:10.0f} {'-':>10}  % of 0.3-3.3 s")
     lines.append(f"{'swing clearance':16} {metrics.get('clearance_mm', math.nan):10.1f} {'-':>10}  mm")
+    width = max(len(what) for what, _, _ in judged_rows)
+    lines += ["", f"{'how it is judged':{width}}  {'gaitopt':<34} paper"]
+    lines += [f"{what:{width}}  {ours:<34} {paper}" for what, ours, paper in judged_rows]
     return "\n".join(lines)
+
+
+def breaks_table(breaks: dict) -> list[str]:
+    """The lines of verify's "what breaks" table: per failing constraint, the walks it fails and those it alone fails."""
+    n = breaks["walks"]
+    rows = breaks_rows(breaks)
+    if not rows:
+        return [f"what breaks: nothing, in {n} walks"]
+    width = max(len(label) for _, label, _, _ in rows)
+    lines = [f"what breaks, of {n} walks:"]
+    lines += [f"  {label:{width}}  fails in {failed:3d}, the only cause in {only:3d}" for _, label, failed, only in rows]
+    return lines
 
 
 def cmd_optimize(args) -> int:
@@ -198,14 +216,19 @@ def cmd_optimize(args) -> int:
         finally:
             executor.shutdown(wait=False, cancel_futures=True)
         bar.close()
-        chosen = _choose(config, judged, store, quiet=args.json)
+        chosen = _choose(config, judged, store, quiet=args.json, show=shows_progress(args))
         x, feasible, objective, nominal = chosen["x"], chosen["feasible"], chosen["objective"], chosen["nominal"]
+        holdout = chosen["score"] if chosen["holdout"] is not None else None
+        judged_rows = result_rows(judged, nominal, holdout=holdout)
         save_params(out / "best.json", x, space=config.gait, foot=config.foot, method=config.method, seed=config.seed,
                     objective=objective, feasible=feasible, metrics=nominal,
                     settings={"search": problem.describe(), "verify": judged.describe()})
+        # "feasible" and "objective": the result's own criterion, the chance constraint and robust score on the
+        # hold-out walks for a robust run, the nominal walk's for the paper's objective; "judged": every
+        # constraint set by its name (verify.result_rows), as printed and in the report.
         summary = {
             "method": config.method, "n_walks": result.n_walks, "n_evaluations": result.n_evaluations,
-            "feasible": feasible, "objective": objective,
+            "feasible": feasible, "objective": objective, "judged": {what: ours for what, ours, _ in judged_rows},
             **{k: nominal.get(k) for k in ("forward_mm", "lateral_mm", "yaw_deg", "com_height_mm", "slip_mm", "steps",
                                           "air_fraction", "clearance_mm")},
             "wall_s": round(result.wall_s, 2), "resumed": resumed, "objective_kind": config.objective,
@@ -215,6 +238,7 @@ def cmd_optimize(args) -> int:
         if config.objective == "robust":
             summary["walks_feasible_share"] = chosen["score"].get("walks_feasible_share")
             summary[f"forward_p{config.robust.quantile * 100:g}_mm"] = chosen["score"].get("forward_q_mm")
+        store.set_info(summary=summary)  # before the report, which shows the run's wall time from it
         extra = _after_run(args, config, judged, out, x, feasible)
         summary.update(extra)
         store.set_info(summary=summary)
@@ -224,7 +248,7 @@ def cmd_optimize(args) -> int:
         print(f"\n{config.method} on the {config.foot} foot: {result.n_walks} walks ({result.n_evaluations} evaluations) "
               f"at the search setting ({problem.settings.describe()}), {result.wall_s:.1f} s")
         print(f"the result, {chosen['by']}, at the verify setting ({judged.settings.describe()}):")
-        print(_table(nominal, feasible))
+        print(_table(nominal, judged_rows))
         for key, value in extra.items():
             print(f"{key}: {value}")
         print(f"best design: {out / 'best.json'}")
@@ -233,7 +257,7 @@ def cmd_optimize(args) -> int:
     return 0
 
 
-def _choose(config, judged, store, quiet: bool) -> dict:
+def _choose(config, judged, store, quiet: bool, show: bool = False) -> dict:
     """The run's result at the verify setting (verify.choose_result), its hold-out choice stored in
     the run database so that a finished run reports without walking the candidates again."""
     from ..executors.cores import available_cores
@@ -245,7 +269,7 @@ def _choose(config, judged, store, quiet: bool) -> dict:
         print(f"choosing among the best {r.holdout_top} candidates on {r.holdout_draws} hold-out draws at the "
               "verify setting", file=sys.stderr)
     chosen = choose_result(judged, store.rows(), r.holdout_top, r.holdout_draws, nthread=available_cores(),
-                           cached=cached)
+                           cached=cached, progress=progress_bar("hold-out choice", "walk", show))
     if chosen["holdout"] is not None and chosen["holdout"] != cached:
         store.set_info(holdout=chosen["holdout"])
     return chosen
@@ -348,7 +372,11 @@ def cmd_verify(args) -> int:
         print(f"  {label:8} Z_f {m['forward_mm']:7.1f} mm  X_f {m['lateral_mm']:6.1f} mm  R_f {m['yaw_deg']:6.2f} deg  "
               f"Y_f {m['com_height_mm']:6.1f} mm  feasible {m['feasible']}{tail}")
     print(f"  (contact = {report['other_contact_model']})")
-    print(f"  feasible in {report['feasible_rate'] * 100:.0f} % of perturbed walks -> {report['verdict']}")
+    print(f"  feasible in {report['feasible_rate'] * 100:.0f} % of {draws} perturbed walks (every constraint) "
+          f"-> {report['verdict']}")
+    print(f"  survived in {report['survival_rate'] * 100:.0f} % of them (Eq. 11-14 alone: no fall, straight, upright)")
+    for line in breaks_table(report["breaks"]):
+        print(f"  {line}")
     print("  one factor at a time: " + ", ".join(f"{k} {v * 100:.0f} %" for k, v in report["by_factor"].items())
           + f"; weakest: {report['weakest_factor']}")
     for factor, why in report["skipped_factors"].items():

@@ -53,12 +53,33 @@ from ..simulation.settings import FULL_SAMPLES, SimSettings
 from .defaults import DEFAULT_BOUNDS, DEFAULT_GAIT
 
 GAMMA = 1000.0
+#: The paper's optimum (section 4, Adams): forward Z_f, mm; lateral X_f, mm; yaw R_f, deg.
+PAPER_FORWARD_MM = 177.96
+PAPER_LATERAL_MM = 0.044
+PAPER_YAW_DEG = 1.203
 LATERAL_LIMIT_MM = 20.0
 YAW_LIMIT_DEG = 5.0
 #: The paper's bound on the final CoM height, mm (a fall threshold for its own model).
 COM_HEIGHT_MIN_MM = 243.0
 #: The drop from standing that the paper's bound allowed on gaitopt's first model, mm (see above).
 COM_DROP_LIMIT_MM = 268.1 - COM_HEIGHT_MIN_MM
+#: The names of the constraints of one walk (`GaitProblem.constraint_violations`), with what each asks:
+#: Eq. 11-14 (the paper's: the robot walks straight, stays up and completes the walk), the optional slip
+#: limit (`max_slip_mm`), and walking required (`WalkingConstraints`).
+PAPER_CONSTRAINTS = ("lateral", "yaw", "height", "samples")
+SLIP_LIMIT_CONSTRAINT = "max_slip"
+WALKING_CONSTRAINTS = ("steps", "air", "clearance", "slip")
+CONSTRAINT_LABELS = {
+    "lateral": "|X_f| <= 20 mm (Eq. 11)",
+    "yaw": "|R_f| <= 5 deg (Eq. 12)",
+    "height": "Y_f >= Y_min, upright at the end (Eq. 13)",
+    "samples": "N = 240, no fall (Eq. 14)",
+    "max_slip": "slip <= max_slip_mm",
+    "steps": "at least min_steps landings",
+    "air": "a foot in the air >= min_air_fraction of 0.3-3.3 s",
+    "clearance": "swing clearance >= min_clearance_mm",
+    "slip": "slip <= max_slip_ratio x Z_f",
+}
 #: Responses the surrogate models for the gait problem, in this order.
 GAIT_RESPONSES = ("forward_mm", "lateral_mm", "yaw_deg", "com_height_mm", "completion")
 
@@ -300,16 +321,22 @@ class GaitProblem(Problem):
         text = self.settings.describe()
         return text if self.space.is_paper else f"{text}; {self.space.label} {self.space.describe()}"
 
-    def penalty(self, metrics: dict) -> float:
-        """P of Eq. 15 (fixed signs) from a walk's metrics; Y_min from the walk's own standing CoM."""
+    def constraint_violations(self, metrics: dict) -> dict[str, float]:
+        """Each constraint's violation in a walk (CONSTRAINTS names, each >= 0 in its own unit): Eq. 11-14,
+        then the slip limit when set, then walking required when the problem has it; P is their sum."""
         v = violations(metrics["lateral_mm"], metrics["yaw_deg"], metrics["com_height_mm"], metrics["samples"],
                        metrics.get("slip_mm", 0.0), self.max_slip_mm,
                        com_height_min_mm(metrics["start_com_height_mm"]))
-        p = float(v.sum())
+        out = dict(zip(PAPER_CONSTRAINTS + (SLIP_LIMIT_CONSTRAINT,), (float(a) for a in v)))
         if self.walking is not None:
-            p += float(self.walking.violations(metrics["steps"], metrics["air_fraction"], metrics["clearance_mm"],
-                                               metrics["slip_mm"], metrics["forward_mm"]).sum())
-        return p
+            w = self.walking.violations(metrics["steps"], metrics["air_fraction"], metrics["clearance_mm"],
+                                        metrics["slip_mm"], metrics["forward_mm"])
+            out.update(zip(WALKING_CONSTRAINTS, (float(a) for a in w)))
+        return out
+
+    def penalty(self, metrics: dict) -> float:
+        """P of Eq. 15 (fixed signs) from a walk's metrics; Y_min from the walk's own standing CoM."""
+        return float(sum(self.constraint_violations(metrics).values()))
 
     def score(self, metrics: dict) -> dict:
         """A walk's metrics with completion (N / 240), penalty, objective F and feasible added."""
@@ -561,15 +588,17 @@ class RobustGaitProblem(GaitProblem):
                         "walk_steps": [w["steps"] for w in walks]})
         return out
 
-    def holdout_scores(self, xs, n_draws: int, nthread: int = 1) -> list[dict]:
-        """Robust scores of designs on `n_draws` hold-out draws plus the nominal walk (no racing), in order."""
+    def holdout_scores(self, xs, n_draws: int, nthread: int = 1, progress=None) -> list[dict]:
+        """Robust scores of designs on `n_draws` hold-out draws plus the nominal walk (no racing), in order;
+        `progress(done, total)`, if given, is called in walks as each design's walks finish."""
         xs = [np.asarray(x, dtype=float) for x in xs]
         draws = [None] + self.holdout_perturbations(n_draws)
-        walked = self.score_walks(self.simulator().walk_batch([x for x in xs for _ in draws], nthread=nthread,
-                                                              perturbations=draws * len(xs)))
         out = []
-        for i in range(len(xs)):
-            walks = walked[i * len(draws) : (i + 1) * len(draws)]
+        for i, x in enumerate(xs):
+            walks = self.score_walks(self.simulator().walk_batch([x] * len(draws), nthread=nthread,
+                                                                 perturbations=draws))
+            if progress is not None:
+                progress((i + 1) * len(draws), len(xs) * len(draws))
             out.append({**robust_score([w["penalty"] for w in walks], [w["forward_mm"] for w in walks], len(draws),
                                        self.quantile, self.chance, measure=self.chance_measure),
                         "nominal": {k: v for k, v in walks[0].items() if isinstance(v, (int, float, bool, str))}})

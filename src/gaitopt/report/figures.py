@@ -1,7 +1,8 @@
 """The paper's figures (Figs. 5-7) and two more, from a run directory: matplotlib Agg, PNG and SVG.
 
 - Fig. 5 `fig5_convergence`: best feasible objective F and the forward distance Z_f of that design
-  against the number of walks, a line per run, the paper's optimum as reference;
+  against the number of walks, a line per run, the paper's optimum as reference (for robust runs
+  with no feasible evaluation: the best robust score and the best feasible share of walks instead);
 - Fig. 6 `fig6_com`: CoM of the best gait, forward, lateral and height against time, and top view;
 - Fig. 7 `fig7_waveforms`: the gait functions over one cycle, commanded and measured, both legs;
 - `fig_contact`: which foot touches the floor when (gait phases) and the floor's normal force;
@@ -24,13 +25,9 @@ from matplotlib.patches import Polygon
 
 from ..gait import CYCLE_S, LEG_COMMAND_NAMES
 from ..gait.functions import END_S, START_S, STOP_S
-from ..problem.problem import com_height_min_mm
+from ..problem.problem import PAPER_FORWARD_MM, PAPER_LATERAL_MM, PAPER_YAW_DEG, com_height_min_mm
 from ..simulation.metrics import foot_corners_xy, support_margins_mm, walk_metrics
 
-#: The paper's optimum (section 4): forward Z_f, mm; lateral X_f, mm; yaw R_f, deg.
-PAPER_FORWARD_MM = 177.96
-PAPER_LATERAL_MM = 0.044
-PAPER_YAW_DEG = 1.203
 #: Resolution of the saved PNGs, px per inch.
 DPI = 100
 #: Figure sizes, inches (width, height); times DPI gives FIGURE_PX.
@@ -71,8 +68,39 @@ def _shade_phases(ax, duration_s: float) -> None:
     ax.axvspan(END_S, max(duration_s, END_S), color="0.93", alpha=0.6, lw=0)
 
 
+def robust_progress_figure(runset) -> Figure:
+    """Fig. 5 of robust runs in which no evaluation met the chance constraint: the best robust score F so far
+    (top) and the largest share of a candidate's walks that were feasible so far (bottom) against walks."""
+    fig = _figure("fig5_convergence")
+    ax_f, ax_s = fig.subplots(2, 1, sharex=True)
+    for k, run in enumerate(runset.runs):
+        h = run.history()
+        colour = f"C{k % 10}"
+        finite = np.isfinite(h["any_objective"])
+        ax_f.step(h["n_walks"][finite], h["any_objective"][finite], where="post", color=colour, lw=1.6,
+                  label=f"{run.label}: {len(run.rows)} evaluations, none met the chance constraint")
+        ax_s.step(h["n_walks"], h["feasible_share"], where="post", color=colour, lw=1.6, label=run.label)
+    ax_f.axhline(-PAPER_FORWARD_MM, color="k", ls="--", lw=1, label=f"paper: F = -Z_f = {-PAPER_FORWARD_MM:.2f} mm")
+    ax_f.set_ylabel("best robust score F = -Z_f p20 + 1000 P_chance")
+    ax_f.set_title("Fig. 5  Progress of a robust run with no candidate meeting the chance constraint: best score")
+    ax_f.legend(loc="upper right")
+    ax_s.axhline(0.8, color="k", ls="--", lw=1, label="chance constraint: 80 % of walks")
+    ax_s.set_ylim(-0.05, 1.05)
+    ax_s.set_ylabel("best share of a candidate's walks feasible")
+    ax_s.set_xlabel("walks")
+    ax_s.set_title("Largest share of a candidate's walks (nominal, then its batch's perturbations) that were feasible")
+    ax_s.legend(loc="lower right")
+    ax_s.set_xlim(left=0)
+    return fig
+
+
 def convergence_figure(runset) -> Figure:
-    """Fig. 5: best feasible F (top) and Z_f of that design (bottom) against walks, per run."""
+    """Fig. 5: best feasible F (top) and Z_f of that design (bottom) against walks, per run; for robust runs in
+    which no evaluation is feasible, their progress towards the chance constraint (`robust_progress_figure`)."""
+    histories = [run.history() for run in runset.runs]
+    if runset.runs and not any(np.isfinite(h["objective"]).any() for h in histories) \
+            and any(np.isfinite(h["feasible_share"]).any() for h in histories):
+        return robust_progress_figure(runset)
     fig = _figure("fig5_convergence")
     ax_f, ax_z = fig.subplots(2, 1, sharex=True)
     for k, run in enumerate(runset.runs):

@@ -28,7 +28,7 @@ from ..config import design_bounds, stored_config
 from ..problem.problem import COM_DROP_LIMIT_MM
 from ..robot.foot_design import describe_foot
 from ..simulation import walk_metrics
-from ..verify import read_nominal_walk
+from ..verify import breaks_rows, read_nominal_walk, result_rows
 from . import figures as figs
 from .replay import REPLAY_HTML, REPLAY_JS, replay_data, replay_json
 from .runs import find_runs
@@ -67,7 +67,9 @@ _FUNCTIONS = ("roll (hip and ankle)", "hip pitch", "knee pitch", "ankle pitch")
 #: Caption of each figure.
 CAPTIONS = {
     "fig5_convergence": "Fig. 5: convergence. Best feasible objective F and the forward distance of that design "
-                        "against the number of walks, one line per run; dashed: the paper's optimum.",
+                        "against the number of walks, one line per run; dashed: the paper's optimum. For robust runs in which "
+                        "no candidate met the chance constraint: the best robust score and the largest share of a "
+                        "candidate's walks that were feasible, against walks.",
     "fig6_com": "Fig. 6: CoM trajectory of the best gait, forward, lateral and height against time, and top view.",
     "fig7_waveforms": "Fig. 7: gait functions over one cycle, commanded (servo targets) and measured (joint angles), "
                       "both legs.",
@@ -134,7 +136,9 @@ def _utc(timestamp) -> str:
     return _dt.datetime.fromtimestamp(timestamp, _dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
 
 
-def _results_table(metrics: dict, objective: float, feasible: bool) -> str:
+def _results_table(metrics: dict, judged_rows) -> str:
+    """The nominal walk's Z_f, X_f, R_f, Y_f and N beside the paper's, how the result is judged (verify.result_rows:
+    each constraint set by its own name), then the walk's other metrics."""
     rows = ["<table id=\"results\"><tr><th class=l>quantity</th><th>symbol</th><th>gaitopt (MuJoCo)</th>"
             "<th>paper (Adams)</th><th class=l>constraint</th><th class=l>unit</th></tr>"]
     for key, symbol, label, paper, constraint, unit in TABLE:
@@ -142,16 +146,26 @@ def _results_table(metrics: dict, objective: float, feasible: bool) -> str:
         rows.append(f"<tr><td class=l>{_e(label)}</td><td>{symbol}</td><td>{_num(metrics.get(key), digits)}</td>"
                     f"<td>{_num(paper, digits) if paper is not None else '-'}</td><td class=l>{_e(constraint)}</td>"
                     f"<td class=l>{_e(unit)}</td></tr>")
-    rows.append(f"<tr><td class=l>objective</td><td>F</td><td>{_num(objective)}</td>"
-                f"<td>{_num(-figs.PAPER_FORWARD_MM)}</td><td class=l>F = -Z_f + 1000 P (Eq. 16)</td><td class=l>mm</td></tr>")
-    verdict = '<span class="ok">yes</span>' if feasible else '<span class="bad">no</span>'
-    rows.append(f"<tr><td class=l>feasible</td><td>P = 0</td><td>{verdict}</td><td>yes</td>"
-                "<td class=l>Eq. 11-14 all hold</td><td class=l></td></tr>")
+    for what, ours, paper in judged_rows:
+        style = "ok" if ours.startswith("holds") else "bad" if ours.startswith("fails") else ""
+        value = f'<span class="{style}">{_e(ours)}</span>' if style else _e(ours)
+        rows.append(f"<tr class=judged><td class=l colspan=2>{_e(what)}</td><td>{value}</td><td>{_e(paper)}</td>"
+                    "<td class=l></td><td class=l></td></tr>")
     for key, label, unit, digits in EXTRA:
         rows.append(f"<tr><td class=l>{_e(label)}</td><td></td><td>{_num(metrics.get(key), digits)}</td><td>-</td>"
                     f"<td class=l></td><td class=l>{_e(unit)}</td></tr>")
     rows.append("</table>")
     return "".join(rows)
+
+
+def _chosen(run, row) -> tuple[dict | None, str]:
+    """(the result's hold-out score, or None, and how the result was chosen) of a run whose result is `row`."""
+    chosen = (run.info.get("holdout") or {}).get("chosen") or {}
+    by = (run.info.get("summary") or {}).get("chosen_by")
+    if chosen.get("seq") == row.seq:
+        n = len((run.info.get("holdout") or {}).get("seqs") or [])
+        return chosen.get("score"), by or f"the best of the search's top {n} on its hold-out draws"
+    return None, by or "the search's best (feasible first, then the least F)"
 
 
 def _runs_table(runset, root: Path) -> str:
@@ -205,7 +219,8 @@ def _verify_html(path: Path, gait: str | None = None) -> str:
         return ""
     if gait is not None and v.get("gait") != gait:
         return ""
-    rows = [("verification: feasible rate under perturbations", _num(v.get("feasible_rate"), 2)),
+    rows = [("verification: feasible rate under perturbations (every constraint)", _num(v.get("feasible_rate"), 2)),
+            ("survival rate under perturbations (Eq. 11-14: no fall, straight, upright)", _num(v.get("survival_rate"), 2)),
             ("verified under", str(v.get("settings", "-"))),
             ("dt/2 within tolerance", str(v.get("dt_half_within_tolerance", "-"))),
             (f"other contact model ({v.get('other_contact_model', '-')}) within tolerance",
@@ -214,7 +229,18 @@ def _verify_html(path: Path, gait: str | None = None) -> str:
             ("verdict", v.get("verdict", "-"))]
     rows += [(f"one factor at a time: {k}, feasible rate", _num(r, 2)) for k, r in v.get("by_factor", {}).items()]
     rows += [(f"one factor at a time: {k}", f"skipped: {why}") for k, why in (v.get("skipped_factors") or {}).items()]
-    return _kv_table(rows, "verify")
+    return _kv_table(rows, "verify") + _breaks_html(v.get("breaks"))
+
+
+def _breaks_html(breaks: dict | None) -> str:
+    """verify's "what breaks" table: per constraint, the perturbed walks it fails and those it alone fails."""
+    if not breaks:
+        return ""
+    rows = "".join(f"<tr><td class=l>{_e(label)}</td><td>{failed}</td><td>{only}</td></tr>"
+                   for _, label, failed, only in breaks_rows(breaks))
+    return (f"<table id=\"breaks\"><tr><th class=l>what breaks, of {breaks['walks']} perturbed walks</th>"
+            f"<th>fails in</th><th>the only cause in</th></tr>{rows or '<tr><td class=l>nothing</td><td>0</td><td>0</td></tr>'}"
+            "</table>")
 
 
 def _video_html(video_info, hint: str) -> str:
@@ -302,9 +328,14 @@ def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_W
                             f"database says {stored_forward:.3f} mm: the code, the settings or MuJoCo changed since "
                             "the run.")
     replayed = walk_metrics(rec)
-    if not row.feasible:
-        warnings.append("No feasible design in this run yet: the report shows the design with the smallest "
-                        "penalized objective.")
+    holdout, chosen_by = _chosen(run, row)
+    search = {"objective": row.objective, "feasible": row.feasible, "n_walks": row.metrics.get("n_walks"),
+              "walks_feasible_share": row.metrics.get("walks_feasible_share")}
+    judged_rows = result_rows(problem, replayed, search=search, holdout=holdout)
+    if not any(r.feasible for r in run.rows if r.status == "ok"):
+        warnings.append("No evaluation of this run met its constraints in the search"
+                        + (" (the chance constraint)" if "walks_feasible_share" in row.metrics else "")
+                        + f"; the result is still {chosen_by}, and the table says which constraints its walks meet.")
 
     tick = time.perf_counter()
     figure_paths = figs.write_figures(runset, rec, out)
@@ -331,14 +362,15 @@ def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_W
     metrics = dict(row.metrics)
     metrics.update(replayed)
     page = _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay, warnings, timings,
-                 walk_source)
+                 walk_source, judged_rows, chosen_by)
     tick = time.perf_counter()
     (out / PAGE).write_text(page, encoding="utf-8")
     timings["whole report, s"] = time.perf_counter() - started
     facts = {
         "run_dir": str(root), "best_run": str(run.directory), "method": run.method, "foot": run.foot,
         "x_deg": [float(v) for v in row.x], "names": list(problem.space.names), "objective": row.objective,
-        "feasible": row.feasible, "metrics": {k: v for k, v in metrics.items() if isinstance(v, (int, float, str, bool))},
+        "feasible": row.feasible, "chosen_by": chosen_by, "judged": {what: ours for what, ours, _ in judged_rows},
+        "metrics": {k: v for k, v in metrics.items() if isinstance(v, (int, float, str, bool))},
         "paper": {k: p for k, _, _, p, _, _ in TABLE}, "figures": {k: {f: p.name for f, p in v.items()}
                                                                   for k, v in figure_paths.items()},
         "video": video_info.as_dict() if video_info else None, "timings_s": timings, "warnings": warnings,
@@ -349,7 +381,7 @@ def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_W
 
 
 def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay, warnings, timings,
-          walk_source: str) -> str:
+          walk_source: str, judged_rows, chosen_by: str) -> str:
     import mujoco
 
     cfg = run.config
@@ -360,16 +392,17 @@ def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay
              f"<title>{_e(title)}</title><style>{_CSS}</style></head><body><main>",
              f"<h1>{_e(title)}</h1>",
              f"<p class=sub>KHR-3HV, {_e(run.foot)} foot; {len(runset.runs)} run(s): {_e(methods)}. "
-             f"Best design from <b>{_e(run.label)}</b>, evaluation #{row.seq}. "
+             f"The result: evaluation #{row.seq} of <b>{_e(run.label)}</b>, {_e(chosen_by)}. "
              f"gaitopt {_e(__version__)}, MuJoCo {_e(mujoco.__version__)}; run started {_e(_utc(run.info.get('created')))}; "
              f"page written {_e(_utc(time.time()))}.</p>"]
     for w in warnings:
         parts.append(f"<div class=warn>{_e(w)}</div>")
     parts.append("<h2>Result beside the paper's</h2><div class=grid><div>")
-    parts.append(_results_table(metrics, row.objective, row.feasible))
+    parts.append(_results_table(metrics, judged_rows))
     parts.append("<p class=sub>The paper simulated the KHR-3HV in Adams and reports X_f, Z_f, R_f of its optimum "
-                 "(section 4); gaitopt's numbers are the best stored design's walk at the verify setting ("
-                 f"{_e(walk_source)}).</p></div><div>")
+                 "(section 4); gaitopt's numbers are the result's nominal walk at the verify setting ("
+                 f"{_e(walk_source)}). Rows marked search: are the result's own evaluation in the search (search "
+                 "setting); hold-out: its walks on draws no candidate was searched on (verify setting).</p></div><div>")
     parts.append(_verify_html(run.directory / "verify.json"))
     parts.append("</div></div>")
     parts.append("<h2>Runs</h2>" + _runs_table(runset, root))
@@ -478,9 +511,10 @@ def write_gait_report(problem, x, source: str, out_dir: str | Path, verify_json:
              f"page written {_e(_utc(time.time()))}.</p>"]
     parts += [f"<div class=warn>{_e(w)}</div>" for w in warnings]
     parts.append("<h2>Result beside the paper's</h2><div class=grid><div>")
-    parts.append(_results_table(scored, scored["objective"], scored["feasible"]))
+    parts.append(_results_table(scored, result_rows(problem, scored)))
     parts.append("<p class=sub>The paper simulated the KHR-3HV in Adams and reports X_f, Z_f, R_f of its optimum "
-                 "(section 4); feasible here is the default problem's (walking required).</p></div><div>")
+                 "(section 4); the gait's walk at the verify setting, judged by the paper's Eq. 11-14 and by the "
+                 "default problem's walking constraints.</p></div><div>")
     if verify_json is not None:
         parts.append(_verify_html(Path(verify_json), gait=space.describe()))
     parts.append("</div></div>")

@@ -53,7 +53,10 @@ class RunData:
 
     def history(self) -> dict[str, np.ndarray]:
         """Per evaluation, with the walks spent so far (a robust candidate costs its walks):
-        best feasible objective F (ranking.best_so_far) and forward distance Z_f of that design, mm."""
+        best feasible objective F (ranking.best_so_far) and forward distance Z_f of that design, mm;
+        and, feasible or not, the least F so far (`any_objective`: a robust run's best score, the penalty
+        of its chance constraint included) and the largest share of a candidate's walks that were
+        feasible so far (`feasible_share`; NaN for a run that does not record it)."""
         objective = ranking.best_so_far(self.rows)
         forward, best_z = [], math.nan
         for k, r in enumerate(self.rows):
@@ -61,7 +64,13 @@ class RunData:
                 best_z = float(r.metrics.get("forward_mm", math.nan)) if math.isfinite(objective[k]) else math.nan
             forward.append(best_z)
         n = np.cumsum([ranking.n_walks(r.metrics) for r in self.rows]) if self.rows else np.zeros(0, dtype=int)
-        return {"n_walks": n, "objective": objective, "forward_mm": np.array(forward)}
+        f = np.array([r.objective if r.status == "ok" and math.isfinite(r.objective) else math.inf
+                      for r in self.rows], dtype=float)
+        share = np.array([r.metrics.get("walks_feasible_share", math.nan) if r.status == "ok" else math.nan
+                          for r in self.rows], dtype=float)
+        return {"n_walks": n, "objective": objective, "forward_mm": np.array(forward),
+                "any_objective": np.minimum.accumulate(f) if len(f) else f,
+                "feasible_share": np.fmax.accumulate(share) if len(share) else share}
 
 
 @dataclass
