@@ -53,7 +53,7 @@ def runs_dir(tmp_path_factory):
     """A folder holding two stored runs (random, cmaes) of BUDGET walks each."""
     root = tmp_path_factory.mktemp("runs")
     config = root / "narrow.toml"
-    config.write_text("[bounds]\n" + "".join(f"{n} = [{v - 0.4:.3f}, {v + 0.4:.3f}]\n"
+    config.write_text("[verify]\ndraws = 0\n[bounds]\n" + "".join(f"{n} = [{v - 0.4:.3f}, {v + 0.4:.3f}]\n"
                                              for n, v in zip(PARAMETER_NAMES, DEFAULT_GAIT)))
     for method in ("random", "cmaes"):
         rc = main(["optimize", "--objective", "paper", "--method", method, "--budget", str(BUDGET), "--workers", "serial", "--config",
@@ -247,6 +247,14 @@ def test_report_draws_verify_nominal_walk_and_walks_nothing(runs_copy, monkeypat
     assert "walk/s" not in out.err and "verify" not in out.err  # no bar with --json, --progress or not
     kept = verify.nominal_walk_path(verify_json, row.x)
     assert verify_json.is_file() and kept.is_file() and kept.name.startswith("verify.nominal-")
+    # Other draws than the run's own ([verify] draws = 0, the default seed) are written beside, not over it.
+    before = verify_json.read_bytes()
+    assert main(["verify", str(run.directory), "--draws", "0", "--seed", "7", "--json"]) == 0
+    capsys.readouterr()
+    beside = run.directory / "verify.draws0-seed7.json"
+    assert beside.is_file() and json.loads(beside.read_text())["seed"] == 7 and verify_json.read_bytes() == before
+    assert kept.is_file() and verify.nominal_walk_path(beside, row.x).is_file()
+    walks.clear()
 
     # The walk kept is the design's walk at the verify setting, to the last bit.
     rec, _, why = verify.read_nominal_walk(verify_json, problem, row.x)

@@ -337,6 +337,34 @@ class _progress_bar:
         self.bar.close()
 
 
+def run_verify_path(args, draws: int, seed: int, factor_draws: int) -> Path:
+    """Where `gaitopt verify RUN` writes: RUN/verify.json (the file the report and a resumed `optimize` read) when
+    the draws and seed are the run's own ([verify]) and the walk is the run's, else a file beside it named by
+    what differs, e.g. RUN/verify.draws20-seed7.json, so that a verification under other draws never replaces
+    the run's own."""
+    from ..config import RunConfig, stored_config
+    from ..storage.rundb import RunDatabase
+
+    d = Path(args.run_dir)
+    config = RunConfig()
+    if (d / "run.db").exists():
+        with RunDatabase.in_directory(d, readonly=True) as db:
+            stored = db.info().get("config")
+        if stored:
+            config = stored_config(stored)
+    parts = []
+    own_factor_draws = min(VERIFY_FACTOR_DRAWS, config.verify.draws)  # verification walks at most `draws` of them
+    if (draws, seed, min(factor_draws, draws)) != (config.verify.draws, config.verify.seed, own_factor_draws):
+        parts.append(f"draws{draws}-seed{seed}"
+                     + ("" if min(factor_draws, draws) == min(VERIFY_FACTOR_DRAWS, draws) else f"-factor{factor_draws}"))
+    for flag in ("config", "servo"):
+        if getattr(args, flag, None):
+            parts.append(f"{flag}-{Path(getattr(args, flag)).stem}")
+    if getattr(args, "foot", None) and args.foot != config.foot:
+        parts.append(f"foot-{args.foot}")
+    return d / ("verify.json" if not parts else f"verify.{'.'.join(parts)}.json")
+
+
 def cmd_verify(args) -> int:
     """`gaitopt verify`: dt/2, the other contact model, perturbations one factor at a time and together, pushes."""
     from ..verify import verification, write_nominal_walk
@@ -352,7 +380,7 @@ def cmd_verify(args) -> int:
         report["foot_params"] = foot
     path = None
     if args.run_dir:
-        path = Path(args.run_dir) / "verify.json"
+        path = run_verify_path(args, draws, seed, factor_draws)
     elif args.frames:  # beside the frames, where `gaitopt report --frames` finds it
         path = frames_verify_path(args.frames)
     if path is not None:
@@ -361,7 +389,8 @@ def cmd_verify(args) -> int:
     if args.json:
         print_json({k: v for k, v in report.items() if k != "perturbed"})
         return 0
-    print(f"verification of the {source}: {draws} perturbations (seed {seed})")
+    print(f"verification of the {source}: {draws} perturbations (seed {seed})"
+          + (f"; written to {path}" if path is not None else ""))
     print(f"  physics: {report['settings']}")
     if foot:
         print(f"  {foot_line(foot)}")
