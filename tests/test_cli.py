@@ -214,3 +214,32 @@ def test_example_config_holds_every_option_at_its_default():
         return {f"{prefix}{k}" for k in d} | {x for k, v in d.items() if isinstance(v, dict) for x in keys(v, f"{prefix}{k}.")}
 
     assert keys(tomllib.loads(example.read_text())) == keys(to_dict(RunConfig()))
+
+
+def _refuse_walks(monkeypatch):
+    """A walk simulated from here on fails the test: the error must come before any."""
+    from gaitopt.simulation import WalkSimulator
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a walk was simulated before the output path was checked")
+
+    monkeypatch.setattr(WalkSimulator, "walk", refuse)
+    monkeypatch.setattr(WalkSimulator, "simulate", refuse)
+
+
+@pytest.mark.parametrize("args,field", [
+    (["log", "-o", "/proc/x.rrd"], "output"),           # was rerun's RuntimeError after the walk, exit 1
+    (["model", "--write-urdf", "/proc/nope"], "write-urdf"),  # was FileNotFoundError
+    (["model", "--write-mjcf", "/proc/nope"], "write-mjcf"),
+    (["log", "-o", "FILE/x.rrd"], "output"),            # its folder is a regular file
+    (["model", "--write-urdf", "FILE/urdf"], "write-urdf"),
+    (["video", "-o", "/proc/x.mp4"], "output"),
+])
+def test_unwritable_output_path_is_one_line_exit_2_before_any_walk(tmp_path, args, field, capsys, monkeypatch):
+    (tmp_path / "FILE").write_text("")
+    _refuse_walks(monkeypatch)
+    out = run_here(capsys, monkeypatch, *args, cwd=tmp_path)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"gaitopt: error: {field}: ") and "Traceback" not in out.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["FILE"]  # nothing written, the probe removed

@@ -88,6 +88,15 @@ def add_gait_arguments(p, run_dir_optional: bool = True) -> None:
     p.add_argument("--config", metavar="FILE.toml", default=None,
                    help="simulate under this file's [simulation] settings")
     p.add_argument("--servo", metavar="SERVO.toml", default=None, help="servo model from `gaitopt sysid`")
+    add_space_argument(p, "the design space of the default gait, when no RUN_DIR, --params or --frames names one: "
+                          "zmp walks the ZMP walk engine's default walk (a params file or run says its own space)")
+
+
+def add_space_argument(p, help_text: str) -> None:
+    """--space paper|zmp: the design space (gait.space.FAMILIES; zmp.space)."""
+    from ..gait.space import FAMILIES
+
+    p.add_argument("--space", choices=FAMILIES, default=None, help=help_text)
 
 
 def add_frames_argument(p) -> None:
@@ -165,6 +174,10 @@ def load_gait(args, allow_default: bool = True):
     elif params:
         x, data = load_params(params)
         source = f"design in {params}"
+    elif allow_default and getattr(args, "space", None) == "zmp":
+        from ..zmp.space import ZmpSpace
+
+        x, data, source = ZmpSpace().default_design(), {"space": ZmpSpace().as_dict()}, "ZMP walk engine's default walk"
     elif allow_default:
         x, data, source = DEFAULT_GAIT.copy(), {}, "default gait"
     else:
@@ -180,6 +193,9 @@ def load_gait(args, allow_default: bool = True):
     problem = config.problem()
     # The design's own space decides how its numbers are read, whatever the config says.
     space = gait_space_of(data)
+    asked = getattr(args, "space", None)
+    if asked is not None and asked != space.family:
+        raise InputError(f"space: {source} is a design of the {space.family} space, not of {asked}")
     if space != problem.space:
         changes.update(space=space, lower=tuple(DEFAULT_BOUNDS[:, 0]), upper=tuple(DEFAULT_BOUNDS[:, 1]))
     if space.codesign == "foot":
@@ -276,3 +292,74 @@ def check_out_dir(out: Path) -> None:
         probe.unlink()
     except OSError as exc:
         raise InputError(f"out: cannot write in '{out}': {exc.strerror}") from None
+
+
+#: Namespace attribute listing a sub-command's output options: (dest, kind, field) for each.
+OUTPUTS = "_output_paths"
+
+
+def add_output_argument(p, *flags, kind: str = "file", **kwargs):
+    """An option naming a path the command writes: a "file" (its folder must exist) or a "dir" (created
+    with its parents). `main` checks every one given (check_output_path) before the command runs, so a
+    path that cannot be written is one line and exit 2 before anything is simulated or rendered."""
+    if kind not in ("file", "dir"):
+        raise ValueError(f"kind: {kind!r} is not file or dir")
+    action = p.add_argument(*flags, **kwargs)
+    field = next((f for f in flags if f.startswith("--")), flags[0]).lstrip("-")
+    p.set_defaults(**{OUTPUTS: [*(p.get_default(OUTPUTS) or ()), (action.dest, kind, field)]})
+    return action
+
+
+def check_outputs(args) -> None:
+    """check_output_path for every output option of the command that `args` holds (add_output_argument)."""
+    for dest, kind, field in getattr(args, OUTPUTS, None) or ():
+        value = getattr(args, dest, None)
+        if value is not None:
+            check_output_path(value, field, kind)
+
+
+def _exists(path: Path, field: str) -> bool:
+    try:
+        return path.exists()
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{field}: cannot use the path '{path}' ({getattr(exc, 'strerror', None) or exc})") from None
+
+
+def check_output_path(path, field: str, kind: str = "file") -> Path:
+    """`path` as a Path when the command can write it, else an InputError of one line naming `field`.
+
+    A "file": not a directory, in an existing folder. A "dir": not a file; the directories still missing
+    are created later, so the nearest one that exists must be a directory. Either way that folder must
+    take a new file (a probe file is made and removed: a read-only filesystem, /proc or /sys, a full or
+    foreign-owned folder all fail here, root or not). Nothing else is created.
+    """
+    text = str(path)
+    if not text or "\0" in text:
+        raise InputError(f"{field}: {text!r} is not a path (give a {'folder' if kind == 'dir' else 'file'} to write)")
+    path = Path(text)
+    if kind == "dir":
+        if _exists(path, field) and not path.is_dir():
+            raise InputError(f"{field}: '{path}' exists and is not a directory (give a folder to write into)")
+        folder = path
+    else:
+        if _exists(path, field) and path.is_dir():
+            raise InputError(f"{field}: '{path}' is a directory (give a file name to write)")
+        folder = path.parent
+    nearest = folder
+    while not _exists(nearest, field) and nearest != nearest.parent:
+        nearest = nearest.parent
+    if _exists(nearest, field) and not nearest.is_dir():
+        raise InputError(f"{field}: cannot write '{path}': '{nearest}' is a file, not a folder")
+    if kind == "file" and nearest != folder:
+        raise InputError(f"{field}: folder '{folder}' does not exist (create it, or give a path in an existing folder)")
+    import tempfile
+
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".gaitopt-write-test-", dir=nearest)
+    except OSError as exc:
+        verb = "create" if kind == "dir" and nearest != path else "write"
+        raise InputError(f"{field}: cannot {verb} '{path}': folder '{nearest}' takes no new files "
+                         f"({exc.strerror or exc.__class__.__name__}); give a path in a writable folder") from None
+    os.close(fd)
+    os.unlink(probe)
+    return path

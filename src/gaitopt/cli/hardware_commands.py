@@ -33,7 +33,7 @@ import numpy as np
 from ..errors import InputError, check_choice
 from ..hardware.krs import FILE_FORMATS, SAMPLE_MODES
 from ..robot.parameters import FOOT_NAMES
-from .common import add_frames_argument, foot_line, parse_number
+from .common import add_frames_argument, add_output_argument, foot_line, parse_number
 
 
 def register(sub) -> None:
@@ -49,7 +49,7 @@ def register(sub) -> None:
                    help="take each frame's command at the middle (default) or the start of its period "
                         "(--frames: start, the frames as they are)")
     p.add_argument("--format", choices=FILE_FORMATS, default=None, help="default: from -o's suffix, else csv")
-    p.add_argument("-o", "--output", required=True, metavar="FILE", help="frames file to write")
+    add_output_argument(p, "-o", "--output", required=True, metavar="FILE", help="frames file to write")
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("play", help="stream a frames file to the servos over Kondo ICS 3.5 (or --dry-run)")
@@ -68,7 +68,8 @@ def register(sub) -> None:
     p.add_argument("--baud", default="115200", help="ICS baud rate: 115200 (default), 625000 or 1250000")
     p.add_argument("--timeout-ms", default="50", help="wait for each echo and reply, ms (1..5000, default 50)")
     p.add_argument("--no-echo", action="store_true", help="the adapter does not hand back the sent bytes")
-    p.add_argument("--log", metavar="LOG.csv", help="write every command and reply (the input of `gaitopt sysid`)")
+    add_output_argument(p, "--log", metavar="LOG.csv",
+                        help="write every command and reply (the input of `gaitopt sysid`)")
     p.set_defaults(func=cmd_play)
 
     p = sub.add_parser("sysid", help="identify the servo model (gain, damping, armature, friction, delay) from a log")
@@ -81,8 +82,8 @@ def register(sub) -> None:
     p.add_argument("--robot", metavar="FILE", help="robot file for --make-test (the servo's bus and ID)")
     p.add_argument("--period-ms", default="5", help="frame period of --make-test, ms (2..100, default 5)")
     p.add_argument("--centre-deg", default="0", help="--make-test: joint angle the test moves about, deg")
-    p.add_argument("-o", "--output", metavar="FILE", help="servo.toml to write (default servo.toml); "
-                   "with --make-test, the frames file")
+    add_output_argument(p, "-o", "--output", metavar="FILE", help="servo.toml to write (default servo.toml); "
+                        "with --make-test, the frames file")
     p.set_defaults(func=cmd_sysid)
 
 

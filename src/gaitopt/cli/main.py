@@ -1,7 +1,9 @@
 """`gaitopt` command line: model, walk, optimize, verify, report, video, view.
 
 Every bad input ends with exit status 2 and one line on stderr naming the field, the value and
-what is allowed; nothing is written to a run database before the input is validated.
+what is allowed; nothing is written to a run database before the input is validated. Every path
+a command writes (an option added with common.add_output_argument) is checked before the command
+runs (common.check_output_path), so a path it cannot write is refused before anything is walked.
 """
 
 from __future__ import annotations
@@ -11,7 +13,8 @@ import sys
 
 from ..errors import InputError
 from ..robot.parameters import FOOT_NAMES
-from .common import add_gait_arguments, foot_line, foot_summary, load_gait, print_json
+from .common import (add_gait_arguments, add_output_argument, check_outputs, foot_line, foot_summary, load_gait,
+                     print_json)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -92,8 +95,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("model", help="print the robot model's facts")
     p.add_argument("--foot", choices=FOOT_NAMES, default="toed")
     p.add_argument("--json", action="store_true", help="one JSON object")
-    p.add_argument("--write-mjcf", metavar="DIR", help="also write the robot and scene MJCF files into DIR")
-    p.add_argument("--write-urdf", metavar="DIR", help="also write the robot's URDF (trunk and sole frames) into DIR")
+    add_output_argument(p, "--write-mjcf", kind="dir", metavar="DIR",
+                        help="also write the robot and scene MJCF files into DIR")
+    add_output_argument(p, "--write-urdf", kind="dir", metavar="DIR",
+                        help="also write the robot's URDF (trunk and sole frames) into DIR")
     p.set_defaults(func=_cmd_model)
 
     p = sub.add_parser("walk", help="simulate one 4.8 s walk and print its metrics")
@@ -124,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        check_outputs(args)  # every path the command writes, before it simulates or renders anything
         return int(args.func(args) or 0)
     except InputError as exc:
         print(f"gaitopt: error: {exc}", file=sys.stderr)

@@ -9,8 +9,8 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..robot.parameters import FOOT_NAMES
-from .common import (add_frames_argument, add_gait_arguments, add_progress_argument, frames_verify_path,
-                     load_gait, parse_number, progress_bar, shows_progress)
+from .common import (add_frames_argument, add_gait_arguments, add_output_argument, add_progress_argument,
+                     frames_verify_path, load_gait, parse_number, progress_bar, shows_progress)
 
 
 def register(sub) -> None:
@@ -27,8 +27,8 @@ def register(sub) -> None:
     p.add_argument("--config", metavar="FILE.toml", default=None, help="--params/--frames: simulate under this "
                                                                       "file's [simulation] settings")
     p.add_argument("--servo", metavar="SERVO.toml", default=None, help="servo model from `gaitopt sysid`")
-    p.add_argument("-o", "--out", metavar="DIR", default=None,
-                   help="--params/--frames: write DIR/index.html (default: the file's folder/report)")
+    add_output_argument(p, "-o", "--out", kind="dir", metavar="DIR", default=None,
+                        help="--params/--frames: write DIR/index.html (default: the file's folder/report)")
     p.add_argument("--no-video", action="store_true", help="skip rendering the video")
     p.add_argument("--size", default=size, metavar="WxH", help=f"video frame size, px (default {size})")
     p.add_argument("--fps", default=str(DEFAULT_FPS), help=f"video frames per second (default {DEFAULT_FPS})")
@@ -38,7 +38,8 @@ def register(sub) -> None:
 
     p = sub.add_parser("video", help="render the walk offscreen into an MP4 (or GIF)")
     add_gait_arguments(p)
-    p.add_argument("-o", "--output", default="walk.mp4", metavar="FILE", help="FILE.mp4 or FILE.gif (default walk.mp4)")
+    add_output_argument(p, "-o", "--output", default="walk.mp4", metavar="FILE",
+                        help="FILE.mp4 or FILE.gif (default walk.mp4)")
     p.add_argument("--gif", action="store_true", help="write an animated GIF (FILE's suffix becomes .gif)")
     p.add_argument("--size", default=size, metavar="WxH", help=f"frame size, px (default {size})")
     p.add_argument("--fps", default=None, help=f"frames per second (default {DEFAULT_FPS}; 25 for a GIF)")
@@ -56,7 +57,8 @@ def register(sub) -> None:
     p = sub.add_parser("log", help="write the walk as a Rerun recording (.rrd): bodies and geoms, CoM, contact "
                                    "forces, CoP and support polygon, joint commands against measured angles")
     add_gait_arguments(p)
-    p.add_argument("-o", "--output", default="walk.rrd", metavar="FILE.rrd", help="recording to write (default walk.rrd)")
+    add_output_argument(p, "-o", "--output", default="walk.rrd", metavar="FILE.rrd",
+                        help="recording to write (default walk.rrd)")
     lo, hi = FRAME_HZ_RANGE
     p.add_argument("--fps", default=f"{DEFAULT_FRAME_HZ:g}",
                    help=f"3-D frames per simulated second ({lo:g}..{hi:g}, default {DEFAULT_FRAME_HZ:g}); "

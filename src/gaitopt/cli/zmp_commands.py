@@ -15,7 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..robot.parameters import FOOT_NAMES
-from .common import check_out_dir, parse_number, print_json, write_json
+from .common import add_output_argument, check_out_dir, parse_number, print_json, write_json
 
 #: Flag -> (ZmpParams field, type, unit for the help).
 _FLAGS = {
@@ -42,8 +42,9 @@ def register(sub) -> None:
                        help=f"{name} ({unit}; {low:g}..{high:g}, default {getattr(defaults, name):g})")
     p.add_argument("--foot", choices=FOOT_NAMES, default="toed")
     p.add_argument("--json", action="store_true", help="one JSON object")
-    p.add_argument("-o", "--out", metavar="DIR", default=None,
-                   help="write DIR/zmp_walk.json (the joint frames) and DIR/zmp_fit.json (a params file of the fit)")
+    add_output_argument(p, "-o", "--out", kind="dir", metavar="DIR", default=None,
+                        help="write DIR/zmp_walk.json (the joint frames) and DIR/zmp_fit.json "
+                             "(a params file of the fit)")
     p.set_defaults(func=cmd_zmp)
 
 
