@@ -97,8 +97,8 @@ def test_missing_frames_file_and_two_sources_are_one_line_errors(tmp_path, frame
 
 
 def test_hand_made_frames_walk_and_verify_without_placo(frames_file, capsys, monkeypatch):
-    """A walk of the frames file is the walk of its FrameGait; verify runs the same checks on it, less
-    the design-noise factor (it says why). 1 + 3 + 2 + 2 walks."""
+    """A walk of the frames file is the walk of its FrameGait; verify runs the same checks on it, the
+    design-noise factor included (on the commands). 1 + 3 + 2 + 2 walks."""
     import gaitopt.verify as verify
 
     assert main(["walk", "--frames", frames_file, "--json"]) == 0
@@ -109,8 +109,7 @@ def test_hand_made_frames_walk_and_verify_without_placo(frames_file, capsys, mon
     assert main(["verify", "--frames", frames_file, "--draws", "2", "--factor-draws", "0", "--json"]) == 0
     v = json.loads(capsys.readouterr().out)
     assert v["nominal"]["forward_mm"] == pytest.approx(walked["forward_mm"], abs=1e-9)
-    assert v["x"] == [] and "design" not in v["by_factor"] and "trim" in v["by_factor"]
-    assert "no Eq. 1 coefficients" in v["skipped_factors"]["design"]
+    assert v["x"] == [] and "design" in v["by_factor"] and "trim" in v["by_factor"]
     assert v["draws"] == 2 and v["settings"] == walked["settings"]
     stored = json.loads(Path(frames_file).with_name("frames.verify.json").read_text())
     assert len(stored["perturbed"]) == 2 and stored["gait"] == v["gait"]
@@ -172,3 +171,24 @@ def test_zmp_frames_walk_as_the_plan_walks(zmp_out, capsys):
         assert walked[key] == pytest.approx(planned[key], abs=1e-9), key
     gait = load_frames(out / "zmp_walk.json")
     assert isinstance(gait, FrameGait) and gait.cycle == pytest.approx(1.2) and gait.foot == "toed"
+
+
+def test_design_noise_reaches_frames_as_the_command_error_it_makes_on_an_eq1_gait(toed_sim):
+    """+-0.5 deg on Eq. 1's coefficients changes an Eq. 1 gait's commands by design_error (the commands are
+    affine in the coefficients), and a frames gait takes exactly that error on its leg commands, nothing else."""
+    from gaitopt.gait.frames import FrameGait
+    from gaitopt.gait.functions import design_error
+    from gaitopt.problem.defaults import DEFAULT_GAIT
+
+    noise = np.random.default_rng(3).uniform(-0.5, 0.5, 16)
+    t = toed_sim.step_times()
+    eq1 = toed_sim.controls(DEFAULT_GAIT + noise) - toed_sim.controls(DEFAULT_GAIT)
+    legs = [toed_sim._actuator_names.index(n) for n in LEG_COMMAND_NAMES]
+    error = np.radians(design_error(noise, t))
+    assert np.abs(eq1[:, legs] - error).max() < 1e-12 and np.abs(error).max() > np.radians(0.5)
+    rows = _crouch_frames()
+    gait = FrameGait(LEG_COMMAND_NAMES, FRAME_S, rows, start_s=START_S)
+    moved = toed_sim.controls(np.zeros(0), space=gait, design_noise_deg=noise) - toed_sim.controls(np.zeros(0), space=gait)
+    assert np.abs(moved[:, legs] - error).max() < 1e-12
+    others = [k for k in range(moved.shape[1]) if k not in legs]
+    assert not moved[:, others].any()

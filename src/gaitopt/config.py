@@ -16,8 +16,9 @@ import numpy as np
 
 from .errors import InputError, check_choice, check_number, read_user_toml
 from .gait.functions import PARAMETER_NAMES
-from .gait.space import (CLEARANCE_VARIABLES, CODESIGNS, CYCLE_VARIABLES, GYRO_VARIABLES, PAPER_SPACE, STABILIZERS,
-                         GaitSpace)
+from .gait.space import (CLEARANCE_VARIABLES, CODESIGNS, CYCLE_VARIABLES, FAMILIES, GYRO_VARIABLES, PAPER_SPACE,
+                         STABILIZERS, GaitSpace)
+from .zmp.space import VARIABLES as ZMP_VARIABLES, ZmpSpace
 from .optimizers.baselines import CmaesOptions, DeOptions, RandomOptions
 from .optimizers.minimize import METHODS
 from .optimizers.peers import NevergradOptions, OptunaGpOptions, OptunaTpeOptions
@@ -235,7 +236,8 @@ class RunConfig:
 #: with `[robot] foot_start = "paper"` (without it, a resume names `robot` as the difference).
 LATER_DEFAULTS = {"prior_centre": [], "sao.local_choice": "lcb", "sao.local_spacing": 0.0, "sao.refit_every": 1,
                   "sao.surrogate.minibatch": 64, "sao.surrogate.minibatch_at_first_fit": True,
-                  "robust.skipped_walks": "nominal", "robust.chance_measure": "penalty", "robot.foot_start": "paper"}
+                  "robust.skipped_walks": "nominal", "robust.chance_measure": "penalty", "robot.foot_start": "paper",
+                  "gait.family": "paper"}
 
 
 def without_later_defaults(d: dict, prefix: str = "") -> dict:
@@ -336,6 +338,7 @@ CHOICES = {
     "simulation.solver": tuple(SOLVERS),
     "simulation.jacobian": tuple(JACOBIANS),
     "gait.stabilizer": STABILIZERS,
+    "gait.family": FAMILIES,
     "gait.codesign": CODESIGNS,
     "robot.foot_start": tuple(FOOT_STARTS),
     "sao.local_choice": LOCAL_CHOICES,
@@ -355,6 +358,14 @@ def _check_number(path: str, value, kind: type):
 
 
 def _coerce(path: str, value, default):
+    if path == "gait" and isinstance(value, dict) and value.get("family", default.family) == "zmp":
+        base = default if isinstance(default, ZmpSpace) else ZmpSpace()  # the walk engine's table
+        value = dict(value)
+        for key, off in (("clearance", False), ("free_cycle", False), ("codesign", "none")):  # Eq. 1's options
+            if key in value and value.pop(key) != off:
+                raise InputError(f"config: gait.{key}: the ZMP walk engine (family = 'zmp') has no such option; "
+                                 f"leave it at {off!r}")
+        return _build(ZmpSpace, value, path, base)
     if dataclasses.is_dataclass(default):
         if not isinstance(value, dict):
             raise InputError(f"config: [{path}] must be a table, not {type(value).__name__}")
@@ -415,7 +426,7 @@ def _build(cls, mapping: dict, prefix: str = "", base=None):
 
 def design_bounds(space, overrides: dict) -> np.ndarray:
     """(dim, 2) bounds of a gait space: the defaults, with overrides (name -> (low, high)) applied."""
-    b = np.vstack([DEFAULT_BOUNDS, space.extra_bounds()])
+    b = np.vstack([DEFAULT_BOUNDS[: space.n_coefficients], space.extra_bounds()])
     for name, (lo, hi) in overrides.items():
         if name not in space.names:
             raise InputError(f"config: bounds.{name}: the gait space {space.describe()} has no such variable")
@@ -425,7 +436,8 @@ def design_bounds(space, overrides: dict) -> np.ndarray:
 
 #: Every design variable a bounds override may name (the paper's 16 and each extension's).
 BOUND_NAMES = PARAMETER_NAMES + tuple(
-    v[0] for v in CLEARANCE_VARIABLES + CYCLE_VARIABLES + GYRO_VARIABLES)
+    v[0] for v in CLEARANCE_VARIABLES + CYCLE_VARIABLES + GYRO_VARIABLES) + tuple(
+    v[0] for v in ZMP_VARIABLES if v[0] != "cycle_s")
 
 
 def _bounds(value) -> dict:

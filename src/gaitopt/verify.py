@@ -17,10 +17,9 @@ only cause; and the survival rate, the share of walks that meet the paper's Eq. 
 straight, upright) beside `feasible_rate`, the share that meets every constraint of the problem
 (walking required included, for the default problem).
 
-A gait given as joint frames (gait.frames: a ZMP walk) gets the same checks, except the `design`
-factor: it perturbs Eq. 1's coefficients, which frames do not have, so it is skipped (absent from
-`by_factor`, not applied in the joint draws; `skipped_factors` says why); trim and backlash still
-act on the frames' commands.
+Every design space gets the same checks, the same draws: a gait given as joint frames (gait.frames)
+or by a walk engine (zmp.space) takes the `design` factor on its commands, as the error of Eq. 1's
+form that the coefficients' noise makes on the trig gaits (gait.functions.design_error).
 
 Tolerances (dt/2 and contact model): forward 5 mm, lateral 5 mm, yaw 1 deg. A gait is "robust"
 when both checks hold and at least 80 % of the joint draws are feasible; else "fragile".
@@ -123,21 +122,9 @@ def largest_push_survived(problem: GaitProblem, x: np.ndarray, tick=None) -> flo
     return best
 
 
-#: Why a factor does not act on a joint-frames gait.
-FRAMES_SKIP_DESIGN = ("a joint-frames gait has no Eq. 1 coefficients to perturb; servo angle error reaches its "
-                      "commands through trim and backlash")
-
-
 def factors_for(problem: GaitProblem) -> tuple[str, ...]:
-    """The perturbation factors that can act on the problem's gaits (an open-loop gait reads no gyro,
-    joint frames have no coefficients for design noise)."""
-    return tuple(f for f in FACTORS if (f != "gyro" or problem.space.stabilizer != "none")
-                 and (f != "design" or problem.space.design_noise_applies))
-
-
-def skipped_factors(problem: GaitProblem) -> dict:
-    """Factor -> why it is left out for this problem's gaits, for the factors a user would look for."""
-    return {} if problem.space.design_noise_applies else {"design": FRAMES_SKIP_DESIGN}
+    """The perturbation factors that can act on the problem's gaits (an open-loop gait reads no gyro)."""
+    return tuple(f for f in FACTORS if f != "gyro" or problem.space.stabilizer != "none")
 
 
 def violated(problem: GaitProblem, walks) -> list[list[str]]:
@@ -235,7 +222,6 @@ def verification(problem: GaitProblem, x, draws: int = VERIFY_DRAWS, seed: int =
         "survival_rate": breaks["survival_rate"],
         "breaks": breaks,
         "by_factor": by_factor,
-        "skipped_factors": skipped_factors(problem),
         "weakest_factor": weakest,
         "push_impulse_survived_ns": largest_push_survived(problem, x, tick),
         "verdict": "robust" if runs and rate >= ROBUST_RATE and dt_ok and contact_ok else "fragile",

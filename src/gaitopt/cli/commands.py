@@ -13,8 +13,8 @@ from ..errors import InputError
 from ..gait.space import CODESIGNS, STABILIZERS
 from ..robot.foot_design import FOOT_STARTS
 from ..robot.parameters import FOOT_NAMES
-from .common import (add_gait_arguments, add_progress_argument, check_out_dir, foot_line, foot_summary,
-                     frames_verify_path, load_gait, parse_number, print_json, progress_bar, servo_overrides,
+from .common import (add_gait_arguments, add_progress_argument, add_space_argument, check_out_dir, foot_line,
+                     foot_summary, frames_verify_path, load_gait, parse_number, print_json, progress_bar, servo_overrides,
                      shows_progress, with_prior_from, write_json)
 from ..optimizers.minimize import METHODS
 from ..problem.problem import PAPER_FORWARD_MM, PAPER_LATERAL_MM, PAPER_YAW_DEG
@@ -45,6 +45,9 @@ def register(sub) -> None:
     p.add_argument("--prior-from", metavar="PARAMS.json", default=None,
                    help="draw the prior designs around this gait (a params file, e.g. gaitopt zmp's zmp_fit.json), "
                         "clipped into the bounds")
+    add_space_argument(p, "the design space: paper (default), Eq. 1's 16 coefficients (deg); zmp, the ZMP walk "
+                          "engine's 7 parameters (step length, cycle, CoM height, foot lift, ZMP margin, double "
+                          "support, trunk pitch), each design planned by placo and walked")
     p.add_argument("--clearance", action="store_true", default=None,
                    help="widen the design: knee and ankle sin(2wt) terms e3, e4 (deg)")
     p.add_argument("--free-cycle", action="store_true", default=None,
@@ -173,6 +176,7 @@ def cmd_optimize(args) -> int:
         "max_slip_mm": parse_number("max-slip", args.max_slip, float),
         "objective": args.objective,
         "robust.stages": _stages(args.stages),
+        "gait.family": args.space,
         "gait.clearance": args.clearance,
         "gait.free_cycle": args.free_cycle,
         "gait.stabilizer": args.stabilizer,
@@ -408,8 +412,6 @@ def cmd_verify(args) -> int:
         print(f"  {line}")
     print("  one factor at a time: " + ", ".join(f"{k} {v * 100:.0f} %" for k, v in report["by_factor"].items())
           + f"; weakest: {report['weakest_factor']}")
-    for factor, why in report["skipped_factors"].items():
-        print(f"  factor {factor} skipped: {why}")
     print(f"  largest lateral push survived: {report['push_impulse_survived_ns']:.2f} N*s")
     for key, unit in (("forward_mm", "mm"), ("lateral_mm", "mm"), ("yaw_deg", "deg"), ("com_height_mm", "mm"), ("slip_mm", "mm")):
         spread = report[key]

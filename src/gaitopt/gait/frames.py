@@ -28,10 +28,9 @@ does; the trig gaits' value is taken at the period's middle (gait.space). The ex
 frames the same way (hardware.krs, `sample = "start"`).
 
 Design noise (simulation.perturbations' `design` factor: +-0.5 deg on each of Eq. 1's 16
-coefficients) has no meaning for frames, which have no coefficients: the simulator does not apply
-it to a frames gait and `verify` skips that factor and says so (`design_noise_applies`). The servo
-error it stands for (quantisation, calibration drift) still reaches the frames through the `trim`
-and `backlash` factors, which act on every gait's commands.
+coefficients) reaches frames, which have no coefficients, as the command error those coefficient
+errors make (gait.functions.design_error: an error of Eq. 1's form on each leg command), added to
+the frames' commands (`design_noise_on = "commands"`), so frames and the trig gaits are perturbed alike.
 """
 
 from __future__ import annotations
@@ -67,8 +66,10 @@ class FrameGait:
     codesign = "none"
     #: Where a held command period samples the frames (see the module docstring).
     command_sample = "start"
-    #: Design noise acts on Eq. 1 coefficients, which frames do not have.
-    design_noise_applies = False
+    #: Design noise acts on the commands (gait.functions.design_error): frames have no coefficients.
+    design_noise_on = "commands"
+    family = "frames"
+    n_coefficients = 0
     #: What `GaitProblem.describe` calls it.
     label = "gait source"
     names: tuple = ()
@@ -175,7 +176,7 @@ class FrameGait:
         """The 10 leg commands at walk times t (len(t), 10), deg, in gait.LEG_COMMAND_NAMES order."""
         return np.stack([self.joint_deg(name, t) for name in LEG_COMMAND_NAMES], axis=-1)
 
-    def joint_commands_deg(self, x, t, join_s, joints, fixed_deg: dict[str, float]) -> np.ndarray:
+    def joint_commands_deg(self, x, t, join_s, joints, fixed_deg: dict[str, float], foot: str = "toed") -> np.ndarray:
         """Every joint's command at walk times t (len(t), len(joints)), deg, in the order of `joints`;
         a joint's home is 0 for the legs, its angle in `fixed_deg` for the others (arms, head)."""
         t = np.asarray(t, dtype=float)

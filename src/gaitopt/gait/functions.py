@@ -136,3 +136,12 @@ def crouch_design() -> np.ndarray:
     x = np.zeros((4, 4))
     x[:, 0] = CROUCH_DEG
     return x.reshape(16)
+
+
+def design_error(noise: np.ndarray, t: np.ndarray, join_s: float = JOIN_S, cycle_s: float = CYCLE_S) -> np.ndarray:
+    """The leg command error (len(t), 10), deg, that an error `noise` on Eq. 10's 16 coefficients (deg) makes:
+    leg_commands(x + noise) - leg_commands(x), which does not depend on x (the commands are affine in x),
+    so it is leg_commands(noise) - leg_commands(0). An error of Eq. 1's form (offset, cos, sin, cos 2wt of
+    each gait function) that applies to any gait's commands alike (gait.frames, a walk engine's)."""
+    t = np.asarray(t, dtype=float)
+    return leg_commands(noise, t, join_s, cycle_s) - leg_commands(np.zeros(16), t, join_s, cycle_s)

@@ -4,7 +4,8 @@ Format: an object with key `x` holding the 16 numbers a1 b1 c1 d1 ... a4 b4 c4 d
 optional keys `foot` ('toed' or 'flat') and `metrics` (ignored on reading), as written by
 `gaitopt optimize` into DIR/best.json. A gait of a widened space (gait.space) also has key
 `space` (clearance, free_cycle, stabilizer, codesign) and its extra numbers after the 16, in `names`
-order. A co-designed gait (codesign = "foot") carries its foot in those numbers; `foot_params` repeats
+order; a design of the ZMP walk engine (zmp.space) has `space` {"family": "zmp", "stabilizer": ...}
+and its own numbers in `names` order. A co-designed gait (codesign = "foot") carries its foot in those numbers; `foot_params` repeats
 that foot in mm, N*mm/deg and g for a reader (written, not read: the numbers of `x` are the foot).
 """
 
@@ -19,6 +20,7 @@ import numpy as np
 from ..errors import InputError, check_number, parse_user_toml, read_user_file
 from ..robot.foot_design import describe_foot
 from .functions import PARAMETER_NAMES
+from ..zmp.space import ZmpSpace, design_space
 from .space import PAPER_SPACE, GaitSpace
 
 ALLOWED_KEYS = {"x", "foot", "metrics", "objective", "method", "seed", "verify", "names", "feasible", "space",
@@ -38,16 +40,16 @@ def _read_mapping(path: Path, source: str = "params") -> dict:
     return data
 
 
-def gait_space_of(data: dict, source: str = "params") -> GaitSpace:
-    """The gait space a params mapping names (key `space`), the paper's by default."""
+def gait_space_of(data: dict, source: str = "params"):
+    """The design space a params mapping names (key `space`: zmp.space.design_space), the paper's by default."""
     value = data.get("space")
     if value is None:
         return PAPER_SPACE
-    allowed = tuple(f.name for f in fields(GaitSpace))
+    allowed = sorted({f.name for f in fields(GaitSpace)} | {f.name for f in fields(ZmpSpace)})
     if not isinstance(value, dict) or set(value) - set(allowed):
         raise InputError(f"{source}.space: expected a table with keys {', '.join(allowed)}")
     try:
-        return GaitSpace(**value)
+        return design_space(value)
     except (TypeError, ValueError) as exc:
         raise InputError(f"{source}.space: {exc}") from None
 

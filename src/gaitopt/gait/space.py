@@ -35,6 +35,8 @@ from ..robot.parameters import FootParams
 from .functions import CYCLE_S, LEG_COMMAND_NAMES, PARAMETER_NAMES, leg_commands
 
 STABILIZERS = ("none", "gyro")
+#: The design spaces: the paper's Eq. 1 coefficients (this module) or the ZMP walk engine's parameters (zmp.space).
+FAMILIES = ("paper", "zmp")
 #: What besides the gait a design vector may design: nothing (the paper) or the toed foot.
 CODESIGNS = ("none", "foot")
 #: Controller period of the gyro stabilizer, s (the rate at which a servo controller mixes the gyro in).
@@ -64,18 +66,25 @@ class GaitSpace:
     stabilizer: str = "none"
     #: "none" (the gait alone) or "foot" (the toed foot's five variables after the gait's, robot.foot_design).
     codesign: str = "none"
+    #: Which family of FAMILIES the design space is: always "paper" here (the table `[gait]` carries the
+    #: choice; `family = "zmp"` makes a zmp.space.ZmpSpace instead, zmp.space.design_space).
+    family: str = "paper"
 
     #: Where a held command period (`SimSettings.command_period_s` > 0) samples the gait: its middle
     #: (a joint-frames gait, gait.frames, samples the start). Not a field: the same for every space.
     command_sample = "middle"
-    #: Whether verify's design noise (+-0.5 deg on Eq. 1's 16 coefficients) applies (not to joint frames).
-    design_noise_applies = True
+    #: Where verify's design noise (+-0.5 deg on each of Eq. 1's 16 coefficients) acts: on this space's
+    #: coefficients (joint frames and a walk engine take it on their commands, gait.functions.design_error).
+    design_noise_on = "coefficients"
+    #: The Eq. 1 coefficients the design vector starts with (the bounds of problem.defaults).
+    n_coefficients = len(PARAMETER_NAMES)
     #: What `GaitProblem.describe` calls it.
     label = "gait space"
 
     def __post_init__(self):
         check_choice("stabilizer", self.stabilizer, STABILIZERS)
         check_choice("codesign", self.codesign, CODESIGNS)
+        check_choice("family", self.family, ("paper",))  # the walk engine is zmp.space.ZmpSpace
 
     def _extras(self) -> tuple:
         return ((CLEARANCE_VARIABLES if self.clearance else ()) + (CYCLE_VARIABLES if self.free_cycle else ())
@@ -86,6 +95,7 @@ class GaitSpace:
         """The space as stored (run identity, problem key, params files): `codesign` only when on, so a
         space without co-design is stored exactly as before it existed."""
         out = asdict(self)
+        del out["family"]  # a stored space without `family` is the paper's (zmp.space.design_space)
         if self.codesign == "none":
             del out["codesign"]
         return out
@@ -155,12 +165,13 @@ class GaitSpace:
         return leg_commands(self.coefficients(x), t, join_s, self.cycle_s(x))
 
     def joint_commands_deg(self, x: np.ndarray, t: np.ndarray, join_s: float, joints,
-                           fixed_deg: dict[str, float]) -> np.ndarray:
+                           fixed_deg: dict[str, float], foot: str = "toed") -> np.ndarray:
         """Every joint's feed-forward command at times t (len(t), len(joints)), deg, in the order of `joints`.
 
         The one map from a design to servo commands: the leg joints follow the gait functions, every
         other joint holds its angle in `fixed_deg` (arms and head). The simulator (actuator order, then
-        radians) and the export (servo order, then KRS units) both call it.
+        radians) and the export (servo order, then KRS units) both call it. `foot`: the foot walked (a walk
+        engine plans for it, zmp.space; Eq. 1 does not depend on it).
         """
         legs = self.leg_commands_deg(x, np.asarray(t, dtype=float), join_s)
         out = np.empty((len(legs), len(joints)))

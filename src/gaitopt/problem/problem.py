@@ -43,6 +43,7 @@ import numpy as np
 
 from ..errors import check_choice
 from ..gait.space import PAPER_SPACE, GaitSpace
+from ..zmp.space import design_space
 from ..robot.foot_design import DEFAULT_FOOT_START, FOOT_STARTS, FOOT_VARIABLE_NAMES
 from ..robot.model import robot_params
 from ..robot.parameters import ServoParams
@@ -250,15 +251,17 @@ class GaitProblem(Problem):
     def __post_init__(self):
         check_choice("foot_start", self.foot_start, FOOT_STARTS)
         if isinstance(self.space, dict):  # a stored run's space
-            object.__setattr__(self, "space", GaitSpace(**self.space))
+            object.__setattr__(self, "space", design_space(self.space))
         if isinstance(self.walking, dict):
             object.__setattr__(self, "walking", WalkingConstraints(**self.walking))
-        # A widened gait space with the paper's 16 bounds: its extras take their defaults.
+        # Another space with the paper's 16 bounds: its coefficients keep them, its own variables take
+        # their defaults (a widened Eq. 1 space's extras; every variable of a walk engine's).
         space = self.space
-        if len(self.lower) == len(DEFAULT_BOUNDS) < space.dim:
+        if len(self.lower) == len(DEFAULT_BOUNDS) != space.dim:
             extra = space.extra_bounds()
-            object.__setattr__(self, "lower", tuple(self.lower) + tuple(float(v) for v in extra[:, 0]))
-            object.__setattr__(self, "upper", tuple(self.upper) + tuple(float(v) for v in extra[:, 1]))
+            n = space.n_coefficients
+            object.__setattr__(self, "lower", tuple(self.lower)[:n] + tuple(float(v) for v in extra[:, 0]))
+            object.__setattr__(self, "upper", tuple(self.upper)[:n] + tuple(float(v) for v in extra[:, 1]))
         if len(self.lower) != space.dim or len(self.upper) != space.dim:
             raise ValueError(f"bounds: {len(self.lower)} pairs for the {space.dim} variables of {space.describe()}")
         if space.codesign == "foot" and self.foot != "toed":

@@ -46,7 +46,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
-from ..gait.functions import CYCLE_S
+from ..gait.functions import CYCLE_S, LEG_COMMAND_NAMES, design_error
 from ..gait.space import PAPER_SPACE, GaitSpace
 from ..robot import load_model, robot_params
 from ..robot.foot_fields import FootFields
@@ -136,7 +136,7 @@ class WalkSimulator:
             ctrl[:, self.index.leg_actuators] = np.radians(leg_deg)
         return ctrl
 
-    def controls(self, x: np.ndarray, servo_delay_s: float = 0.0, space=None) -> np.ndarray:
+    def controls(self, x: np.ndarray, servo_delay_s: float = 0.0, space=None, design_noise_deg=()) -> np.ndarray:
         """Servo commands for every physics step (n_steps, nu), rad; clipped to the joint ranges.
 
         A delay shifts the command time: the servo acts on what was sent `servo_delay_s` (plus the
@@ -144,7 +144,8 @@ class WalkSimulator:
         the command of frame k = floor(t / T) is the gait's value at k T + T / 2 (at k T for a
         gait whose `command_sample` is "start": joint frames, gait.frames), held for T s.
         `space`: the gait source of x, this simulator's own by default (a joint-frames gait walked
-        by a simulator of the paper's space, as zmp.commands does).
+        by a simulator of the paper's space, as zmp.commands does). `design_noise_deg`: an error on Eq. 1's 16
+        coefficients, deg, for a space that takes it on its commands (`design_noise_on`, gait.functions.design_error).
         """
         space = space or self.space
         t = np.maximum(self.step_times() - servo_delay_s - self.params.servo.delay_s, 0.0)
@@ -152,7 +153,11 @@ class WalkSimulator:
         if period > 0.0:
             t = (np.floor(t / period + 1e-9) + (0.0 if space.command_sample == "start" else 0.5)) * period
         deg = space.joint_commands_deg(np.asarray(x, dtype=float), t, self.settings.join_s, self._actuator_names,
-                                       self._fixed_deg)
+                                       self._fixed_deg, foot=self.foot)
+        if len(design_noise_deg) and space.design_noise_on == "commands":
+            error = design_error(np.asarray(design_noise_deg, dtype=float), t, self.settings.join_s, space.cycle_s(x))
+            legs = [self._actuator_names.index(name) for name in LEG_COMMAND_NAMES]
+            deg[:, legs] += error
         return self._clip(np.radians(deg))
 
     def _clip(self, ctrl: np.ndarray) -> np.ndarray:
@@ -171,7 +176,7 @@ class WalkSimulator:
         for i, (x, p) in enumerate(zip(xs, perturbations)):
             x = space.check(x)
             feet.append(None)
-            if p.design_noise_deg and space.design_noise_applies:  # the servo-angle error of Eq. 10's 16 coefficients
+            if p.design_noise_deg and space.design_noise_on == "coefficients":  # the servo-angle error of Eq. 10's 16
                 x = x.copy()
                 x[: len(p.design_noise_deg)] += np.asarray(p.design_noise_deg)
             if not np.isfinite(x).all():
@@ -179,13 +184,14 @@ class WalkSimulator:
                 continue
             try:
                 feet[-1] = space.foot_params(x)
-            except ValueError as exc:  # a foot outside what the foot can be: not simulated, like a non-finite design
-                ctrls.append(None)
+                ctrl = self.controls(x, p.servo_delay_s, design_noise_deg=p.design_noise_deg)
+            except (ValueError, RuntimeError) as exc:  # a foot outside what it can be, a walk the engine cannot plan
+                ctrls.append(None)  # (errors.InputError): not simulated, like a non-finite design
                 failures[i] = str(exc)
                 continue
-            ctrls.append(self._clip(perturbed_controls(self.controls(x, p.servo_delay_s), p)))
+            ctrls.append(self._clip(perturbed_controls(ctrl, p)))
         if self.foot_fields is None:
-            return self.run(ctrls, perturbations, nthread, xs)
+            return self.run(ctrls, perturbations, nthread, xs, failures=failures)
         return self.run(ctrls, perturbations, nthread, xs, feet=feet, failures=failures)
 
     def foot_model(self, foot: FootParams) -> mujoco.MjModel:

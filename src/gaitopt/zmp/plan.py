@@ -73,6 +73,20 @@ PLANNER_OVERLAP_MARGIN_M = 0.0205
 #: branch (knee at its -5 deg stop, or a shallower crouch), so a walk depended on what ran before it.
 IK_START_LEG_DEG = {"hip_pitch": 30.0, "knee_pitch": 60.0, "ankle_pitch": 30.0}
 GRAVITY_M_S2 = 9.81
+#: Seed of the C library's rand() before every plan: placo's initial-pose solve draws from it (see
+#: IK_START_LEG_DEG), which moved a plan's joints by up to 1e-12 deg with what ran before it; seeded,
+#: the same parameters give the same frames to the bit in any process (`gaitopt zmp` and zmp.space alike).
+PLAN_RAND_SEED = 1
+
+
+def _seed_c_rand(seed: int = PLAN_RAND_SEED) -> None:
+    """srand(seed) of the C library placo links against (nothing where ctypes cannot reach it)."""
+    import ctypes
+
+    try:
+        ctypes.CDLL(None).srand(int(seed))
+    except (OSError, AttributeError, TypeError):  # no C library by that name (Windows): plans stay as placo makes them
+        pass
 
 
 @dataclass(frozen=True)
@@ -238,6 +252,7 @@ def _home_feet_m(params: RobotParams, foot: str) -> dict:
 def plan_walk(zp: ZmpParams | None = None, foot: str = "toed", params: RobotParams | None = None) -> ZmpWalk:
     """Plan a straight ZMP walk with placo and solve its joints every 20 ms (see the module docstring)."""
     placo = require_placo()
+    _seed_c_rand()
     zp = zp or ZmpParams()
     params = params or default_robot_params(foot)
     step_s = zp.cycle_s / 2.0
