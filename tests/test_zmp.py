@@ -116,7 +116,9 @@ def test_plan_does_not_depend_on_the_c_library_rand_state(walk, rand_seed):
         libc.srand(rand_seed)
     except (OSError, AttributeError):
         pytest.skip("no C library srand() to set on this platform")
-    np.testing.assert_allclose(plan_walk(ZmpParams()).joints_deg, walk.joints_deg, atol=1e-6)
+    # plan_walk seeds rand() itself (zmp.plan.PLAN_RAND_SEED): the same frames to the bit, whatever ran before
+    # (unseeded, two plans in one process differed by up to 1e-12 deg).
+    np.testing.assert_array_equal(plan_walk(ZmpParams()).joints_deg, walk.joints_deg)
 
 
 def test_plan_commands_stay_inside_joint_limits_and_servo_speed(walk, sim):

@@ -1,0 +1,84 @@
+"""The ZMP walk engine as a design space (zmp.space, issue 37 item 1): a design is a ZmpParams, planned and
+walked as `gaitopt zmp` walks it, searched by every method through the same problem."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from gaitopt.cli.main import main
+from gaitopt.problem.problem import GaitProblem, WalkingConstraints
+from gaitopt.simulation.perturbations import draw_perturbations, only_factor
+
+pytest.importorskip("placo", reason="placo (the `zmp` extra) not installed")
+
+from gaitopt.zmp import ZmpParams, plan_walk  # noqa: E402
+from gaitopt.zmp.evaluate import walk_zmp  # noqa: E402
+from gaitopt.zmp.space import VARIABLES, ZmpSpace, design_space  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return GaitProblem(space=ZmpSpace(), walking=WalkingConstraints())
+
+
+def test_a_design_is_the_engines_parameters_and_round_trips(problem):
+    space = ZmpSpace()
+    zp = ZmpParams(step_length_mm=42.0, cycle_s=0.9, com_height_mm=210.0, foot_lift_mm=15.0, zmp_margin_mm=5.0,
+                   double_support_share=0.3, trunk_pitch_deg=4.0)
+    assert space.params(space.design(zp)) == zp
+    assert problem.names == tuple(v[0] for v in VARIABLES) and problem.bounds.shape == (7, 2)
+    assert space.params(problem.prior_centre()) == ZmpParams()  # the prior is centred on the default walk
+    assert design_space(space.as_dict()) == space and design_space(None).family == "paper"
+    assert ZmpSpace(stabilizer="gyro").dim == 11
+    with pytest.raises(ValueError, match="step_length_mm"):
+        space.params([99.0, 1.2, 215.0, 20.0, 10.0, 0.2, 0.0])
+
+
+def test_the_default_design_walks_bit_for_bit_as_gaitopt_zmp(problem):
+    """Searched, a design of the default parameters is the ZMP walk itself: same plan, same commands, same walk."""
+    sim = problem.simulator()
+    walked = sim.walk(ZmpSpace().default_design())
+    planned, _ = walk_zmp(sim, plan_walk(ZmpParams()))[:2]
+    assert np.array_equal(walked.qpos, planned.qpos) and walked.samples == 240
+    out = problem.evaluate(ZmpSpace().default_design())
+    assert out["forward_mm"] > 50.0 and out["steps"] >= 5  # placo's default walk steps forward
+
+
+def test_a_design_the_engine_cannot_plan_is_a_failed_walk_not_a_crash(problem):
+    """A ZMP margin that leaves the ZMP no room in the sole (the planner refuses it) is recorded, not raised."""
+    x = ZmpSpace().default_design()
+    x[[v[0] for v in VARIABLES].index("zmp_margin_mm")] = 29.0
+    bad, good = problem.simulator().walk_batch([x, ZmpSpace().default_design()])
+    assert bad.samples == 0 and "zmp_margin_mm" in bad.failure and good.samples == 240
+    assert not problem.evaluate(x)["feasible"]
+
+
+def test_design_noise_moves_a_walk_engine_design_as_it_moves_the_trig_gaits(problem):
+    """verify's design factor acts on the engine's commands (gait.functions.design_error): a walk under it differs."""
+    p = only_factor(draw_perturbations(1, problem.simulator().model.nbody, problem.simulator().model.nu, 7)[0], "design")
+    x = ZmpSpace().default_design()
+    noisy, plain = problem.simulator().walk_batch([x, x], perturbations=[p, None])
+    assert not np.array_equal(noisy.ctrl, plain.ctrl)
+    assert np.abs(np.degrees(noisy.ctrl - plain.ctrl)).max() <= 0.5 * 4 + 1e-9  # |a + b cos + c sin + d cos 2wt|
+
+
+def test_optimize_searches_the_engine_and_its_result_walks_as_stored(tmp_path, capsys):
+    """`optimize --space zmp` stores designs of the engine; best.json carries the space, and `walk` of it walks
+    the stored nominal walk (verify setting) to the bit."""
+    config = tmp_path / "tiny.toml"
+    config.write_text("[robust]\nstages = [1, 2]\nholdout_top = 1\nholdout_draws = 1\n")
+    out = tmp_path / "run"
+    assert main(["optimize", "--space", "zmp", "--method", "random", "--budget", "3", "--workers", "serial",
+                 "--config", str(config), "--out", str(out), "--no-report", "--no-verify", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    best = json.loads((out / "best.json").read_text())
+    assert best["space"] == {"family": "zmp", "stabilizer": "none"} and len(best["x"]) == 7
+    assert main(["walk", "--params", str(out / "best.json"), "--json"]) == 0
+    walked = json.loads(capsys.readouterr().out)
+    assert walked["forward_mm"] == best["metrics"]["forward_mm"] == summary["forward_mm"]
+    assert main(["walk", "--space", "zmp", "--params", str(out / "best.json")]) == 0  # the file's own space
+    assert main(["walk", "--space", "paper", "--params", str(out / "best.json")]) == 2
+    assert "space:" in capsys.readouterr().err
