@@ -79,10 +79,35 @@ def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, work
                    dt_half_ok=v["dt_half_within_tolerance"], contact_model_ok=v["contact_model_within_tolerance"],
                    contact_model_feasible=v["contact_model"]["feasible"], weakest_factor=v["weakest_factor"],
                    push_ns=v["push_impulse_survived_ns"], verdict=v["verdict"],
-                   verified_slip_median_mm=v["slip_mm"]["median"])
+                   verified_slip_median_mm=v["slip_mm"]["median"], verified_survival_rate=v["survival_rate"],
+                   verified_breaks=v["breaks"])
     else:
         row.update(verified_feasible_rate=0.0, verified_forward_median_mm=None, dt_half_ok=False,
                    contact_model_ok=False, contact_model_feasible=False, weakest_factor="", push_ns=0.0,
                    verdict="none found", verified_slip_median_mm=None)
     row["verify_s"] = time.perf_counter() - tick
     return row
+
+
+def verify_unsearched(out: Path, overrides: dict, seed: int, budget: int, workers, draws: int) -> dict:
+    """A row of the same form for a design that is not searched: the config's prior centre (a space's default
+    design, e.g. placo's default ZMP walk) verified as a search's result is (0 walks of search, no choice)."""
+    config = load_config(None, {**overrides, "budget": budget, "seed": seed})
+    judged = config.problem("verify")
+    x = judged.prior_centre()
+    m = judged.single_walk().evaluate(x)
+    tick = time.perf_counter()
+    v = verify_design(judged, x, draws=draws)
+    return {"seed": seed, "space": config.gait.describe(), "n_walks": 0, "n_evaluations": 0, "search_feasible": None,
+            "feasible": m["feasible"], "forward_mm": m["forward_mm"], "slip_mm": m["slip_mm"], "steps": m["steps"],
+            "air_fraction": m["air_fraction"], "clearance_mm": m["clearance_mm"],
+            "cost_of_transport": m.get("cost_of_transport"), "rollover_share": m.get("rollover_share"),
+            "toe_load_share_mean": m.get("toe_load_share_mean"), "electrical_j": m.get("electrical_j"),
+            "foot": config.foot, "verify_settings": judged.describe(), "x": [float(a) for a in x],
+            "search_s": 0.0, "choose_s": 0.0, "verified_feasible_rate": v["feasible_rate"],
+            "verified_forward_median_mm": v["forward_mm"]["median"], "dt_half_ok": v["dt_half_within_tolerance"],
+            "contact_model_ok": v["contact_model_within_tolerance"],
+            "contact_model_feasible": v["contact_model"]["feasible"], "weakest_factor": v["weakest_factor"],
+            "push_ns": v["push_impulse_survived_ns"], "verdict": v["verdict"],
+            "verified_slip_median_mm": v["slip_mm"]["median"], "verified_survival_rate": v["survival_rate"],
+            "verified_breaks": v["breaks"], "verify_s": time.perf_counter() - tick}

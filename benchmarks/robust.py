@@ -46,6 +46,11 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `gyro`: the default with the torso-rate feedback and its four gains designed beside the gait
   (`--stabilizer gyro`, gait.space): the one change measured to buy robustness under the previous
   objective (BENCHMARKS.md, "What the search can express"), tried on the robust target.
+- `zmp`: the default objective on the ZMP walk engine's parameters instead of Eq. 1's 16 coefficients
+  (`--space zmp`, zmp.space: step length, cycle, CoM height, foot lift, ZMP margin, double support,
+  trunk pitch; each candidate planned by placo in the worker), prior centred on placo's default walk;
+  `zmp-gyro` the same with the gyro's four gains beside them; `zmp-default` that default walk itself,
+  not searched (0 walks of search), verified as the others are (issue 37: which space holds best);
 - `gyro-prior`: `gyro` with its prior designs drawn around the default gait with nonzero gains,
   `GYRO_PRIOR_GAINS_S`: the mean of the gains that `gyro`'s seeds 0 and 1 found, whose results held
   on 64-66 % of new draws, where seeds 2 and 3 ended with gains near 0 and held on 16-24 %. Seeds
@@ -70,7 +75,7 @@ import argparse
 import json
 from pathlib import Path
 
-from _runs import optimize_and_verify, spread
+from _runs import optimize_and_verify, spread, verify_unsearched
 
 from gaitopt.config import RunConfig
 from gaitopt.gait.space import GYRO_VARIABLES, GaitSpace
@@ -119,9 +124,14 @@ CONFIGS = {
     "stages-8": {"robust.stages": [1, 8, 16]},
     "gyro": {"gait.stabilizer": "gyro"},
     "gyro-prior": {"gait.stabilizer": "gyro", "prior_centre": gyro_prior_centre()},
+    "zmp": {"gait.family": "zmp"},
+    "zmp-gyro": {"gait.family": "zmp", "gait.stabilizer": "gyro"},
+    "zmp-default": {"gait.family": "zmp"},
 }
-KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_forward_median_mm",
-        "cost_of_transport", "rollover_share", "toe_load_share_mean")
+#: Configs that are not searched: their prior centre (the space's default design) is verified as it is.
+UNSEARCHED = ("zmp-default",)
+KEYS = ("forward_mm", "steps", "air_fraction", "slip_mm", "verified_feasible_rate", "verified_survival_rate",
+        "verified_forward_median_mm", "cost_of_transport", "rollover_share", "toe_load_share_mean")
 
 
 def front(directory: Path, config: str, seed: int, budget: int, n: int, draws: int) -> list[dict]:
@@ -155,6 +165,15 @@ def nominal_extras(config: str, seed: int, budget: int, x) -> dict:
         "foot": CONFIGS[config].get("foot", "toed")}
 
 
+def breaks_most(row: dict) -> str:
+    """The constraint that fails most of a row's verified walks, with how many ('-' for rows before verify.breaks)."""
+    failed = (row.get("verified_breaks") or {}).get("failed") or {}
+    if not any(failed.values()):
+        return "-"
+    name = max(failed, key=failed.get)
+    return f"{name} {failed[name]}"
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--budget", type=int, default=600)
@@ -177,9 +196,9 @@ def main() -> None:
         for seed in args.seeds:
             key = f"{name}-b{args.budget}-s{seed}-d{args.draws}"
             if key not in done:
-                done[key] = {"config": name, **optimize_and_verify(out / f"{name}-b{args.budget}-s{seed}",
-                                                                   CONFIGS[name], seed, args.budget, args.workers,
-                                                                   args.draws)}
+                run = (verify_unsearched if name in UNSEARCHED else optimize_and_verify)
+                done[key] = {"config": name, **run(out / f"{name}-b{args.budget}-s{seed}", CONFIGS[name], seed,
+                                                   args.budget, args.workers, args.draws)}
                 cache.write_text(json.dumps(done, default=float))
                 r = done[key]
                 print(f"{name} seed {seed}: Z_f {r['forward_mm']:.1f} mm, verified {r['verified_feasible_rate']:.2f}, "
@@ -212,14 +231,18 @@ def main() -> None:
         print(json.dumps({"budget": args.budget, "draws": args.draws, "runs": rows}, default=float))
         return
     print(f"\nsao, {args.budget} walks per run (config flat: the flat foot, else the toed); verified at the verify setting with {args.draws} new draws")
-    print(f"{'config':9} {'seed':>4} {'Z_f mm':>7} {'steps':>5} {'air':>5} {'slip mm':>7} {'feasible':>8} "
-          f"{'verified':>8} {'median Z_f':>10} {'contact':>7} {'weakest':>10} {'search s':>8} {'choose s':>8} {'verify s':>8}")
+    print(f"{'config':11} {'seed':>4} {'Z_f mm':>7} {'steps':>5} {'air':>5} {'slip mm':>7} {'feasible':>8} "
+          f"{'verified':>8} {'survived':>8} {'median Z_f':>10} {'contact':>7} {'weakest':>10} {'breaks most':>11} "
+          f"{'search s':>8} {'choose s':>8} {'verify s':>8}")
     for r in rows:
         vz = r["verified_forward_median_mm"]
-        print(f"{r['config']:9} {r['seed']:>4} {r['forward_mm']:7.1f} {r['steps']:>5} {r['air_fraction']:5.2f} "
+        survived = r.get("verified_survival_rate")
+        print(f"{r['config']:11} {r['seed']:>4} {r['forward_mm']:7.1f} {r['steps']:>5} {r['air_fraction']:5.2f} "
               f"{r['slip_mm']:7.1f} {str(r['feasible']):>8} {r['verified_feasible_rate']:8.2f} "
+              f"{'-' if survived is None else f'{survived:.2f}':>8} "
               f"{vz if vz is None else round(vz, 1)!s:>10} {str(r['contact_model_feasible']):>7} "
-              f"{r['weakest_factor'] or '-':>10} {r['search_s']:8.0f} {r['choose_s']:8.0f} {r['verify_s']:8.0f}")
+              f"{r['weakest_factor'] or '-':>10} {breaks_most(r):>11} {r['search_s']:8.0f} {r['choose_s']:8.0f} "
+              f"{r['verify_s']:8.0f}")
     print()
     for name in args.configs:
         mine = [r for r in rows if r["config"] == name]
