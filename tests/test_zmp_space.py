@@ -82,3 +82,16 @@ def test_optimize_searches_the_engine_and_its_result_walks_as_stored(tmp_path, c
     assert main(["walk", "--space", "zmp", "--params", str(out / "best.json")]) == 0  # the file's own space
     assert main(["walk", "--space", "paper", "--params", str(out / "best.json")]) == 2
     assert "space:" in capsys.readouterr().err
+
+
+def test_the_gyro_stabilizes_the_walk_engine_as_it_does_eq1():
+    """`--stabilizer gyro` on the walk engine: four gains after its seven variables; at gains 0 the walk is the
+    open-loop one to the bit, and a gain changes the commands the servos get (gait.space's controller)."""
+    open_loop = GaitProblem(space=ZmpSpace()).simulator()
+    stabilized = GaitProblem(space=ZmpSpace(stabilizer="gyro")).simulator()
+    x = ZmpSpace().default_design()
+    plain = open_loop.walk(x)
+    zero, gained = stabilized.walk_batch([np.concatenate([x, np.zeros(4)]),
+                                          np.concatenate([x, [0.02, 0.02, 0.02, 0.02]])])
+    assert np.array_equal(zero.qpos, plain.qpos)
+    assert not np.array_equal(gained.ctrl, zero.ctrl)
