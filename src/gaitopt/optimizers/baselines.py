@@ -135,7 +135,7 @@ def run_random(evaluator: Evaluator, seed: int, options: RandomOptions | None = 
         if len(prior_u):
             evaluator.evaluate(from_unit(problem, prior_u), tag="random:prior")
         block = 0
-        while evaluator.remaining > 0:  # a racing problem can leave budget for more blocks than planned
+        while evaluator.admissible > 0:  # a racing problem can leave budget for more blocks than planned
             U = qmc.LatinHypercube(d=problem.dim, seed=np.random.default_rng([seed, block])).random(options.batch_size)
             evaluator.evaluate(b[:, 0] + U * (b[:, 1] - b[:, 0]), tag="random")
             block += 1

@@ -4,18 +4,34 @@ Every optimizer asks for whole batches and gets results back in the order it ask
 is reproducible whatever the worker count (synchronous batches in a fixed order). A design
 already stored (or seen in this run) is answered from memory and costs no budget. A row left
 `running` by a crash is evaluated again when the resumed optimizer proposes it again, which it
-does: methods are deterministic given the seed and the earlier results.
+does: methods are deterministic given the seed and the earlier results. Such rows are walked
+before any new design of the same call is admitted, so the new ones are admitted on the walks
+left after them, as they were in the interrupted run.
 
 The budget counts walks (`budget_walks`): every walk an evaluation ran (`ranking.n_walks`).
 Each admitted batch has a number (the seq of its first new row), stored with its rows; the
 problem is told it and the incumbent (the best feasible F of the batches before it) through
 `Problem.for_batch`, so a robust problem draws fresh perturbations per batch and races its
 candidates against the incumbent, and a resumed row is walked again under its own batch.
+
+Admission. A candidate is admitted at its full cost, K = `walks_per_evaluation` walks, while the
+walks left pay for one: a batch takes as many as they pay for in full, and when a racing problem
+spends less, the rest of the batch is admitted then, as its own batch (a sub-batch: fresh draws,
+the incumbent updated), within the same call. The end of the budget: once fewer than K walks are
+left, a racing problem's candidates (one with `stages`, cumulative walks) are admitted at the
+cost of their first stage, as many in one batch as the walks left pay for, and that batch is told
+the incumbent `FIRST_STAGE_ONLY`, which no F beats, so each runs its first stage only (its nominal
+walk: `stages[0]` walks, never feasible, since a feasible robust score needs all K). The budget
+is then spent to the walk when the method asks for enough designs, and never exceeded. Whether a
+batch was admitted so is a function of the walks of the rows before it (`first_stage_only`), so a
+resumed run walks a row left running exactly as the interrupted one would have. A problem
+without stages keeps the full-cost rule to the end (up to K - 1 walks left unused).
 """
 
 from __future__ import annotations
 
 import math
+import sys
 from concurrent.futures import Executor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
@@ -28,6 +44,10 @@ from ..storage.rundb import RunDatabase, design_hash
 
 #: Times a batch is re-sent after its worker pool broke (a worker process died).
 POOL_RETRIES = 2
+#: The incumbent a racing problem is told for a batch the budget pays only the first stage of: no
+#: F is below it, so every candidate stops after its first stage. Finite on purpose: an infinite
+#: incumbent means "none yet", and lets every candidate race to its last stage.
+FIRST_STAGE_ONLY = -sys.float_info.max
 
 
 class BudgetExhausted(Exception):
@@ -71,6 +91,11 @@ class Evaluator:
         #: K: the most walks one evaluation costs (a robust problem's last stage), else 1. A racing
         #: problem may stop a candidate's walks early; it reports the walks run as metrics["n_walks"].
         self.walks_per_evaluation = int(getattr(problem, "walks_per_evaluation", 1))
+        #: Walks of a racing problem's first stage (stages[0]), what a candidate admitted at the end
+        #: of the budget costs; None for a problem without stages (its candidates always cost K).
+        stages = tuple(getattr(problem, "stages", ()) or ())
+        self.first_stage_walks = int(stages[0]) if len(stages) > 1 and int(stages[0]) < self.walks_per_evaluation \
+            else None
         if budget < self.walks_per_evaluation:
             raise ValueError(f"budget: {budget} must be at least {self.walks_per_evaluation} "
                              "(the walks of one evaluation)")
@@ -98,6 +123,32 @@ class Evaluator:
     def n_walks(self) -> int:
         """Walks run for the recorded evaluations, as each reported them."""
         return ranking.total_walks(e.metrics for e in self._memory.values())
+
+    @property
+    def walks_left(self) -> int:
+        """Walks of the budget not yet run by the recorded evaluations."""
+        return max(self.budget_walks - self.n_walks, 0)
+
+    def admits(self, walks_left: int) -> int:
+        """New candidates `walks_left` walks admit in one batch: at full cost (K each) while one fits;
+        below K, a racing problem's at the cost of their first stage; else none."""
+        if walks_left >= self.walks_per_evaluation:
+            return walks_left // self.walks_per_evaluation
+        return walks_left // self.first_stage_walks if self.first_stage_walks else 0
+
+    @property
+    def admissible(self) -> int:
+        """New candidates the walks left admit now (`admits`): 0 when the budget is spent."""
+        return self.admits(self.walks_left)
+
+    def first_stage_only(self, batch: int) -> bool:
+        """Whether batch number `batch` runs its candidates' first stage only: the problem races in
+        stages and the rows before the batch left fewer than K walks (a function of stored rows, so
+        a resumed run decides it as the interrupted one did)."""
+        if not self.first_stage_walks:
+            return False
+        before = ranking.total_walks(e.metrics for e in self._memory.values() if e.seq < batch)
+        return self.budget_walks - before < self.walks_per_evaluation
 
     @property
     def evaluation_cap(self) -> int:
@@ -133,54 +184,63 @@ class Evaluator:
         hashes = [design_hash(x) for x in X]
         done: list[tuple[str, int, np.ndarray, int]] = []
         while True:  # a racing problem may spend less than it was admitted for: admit the rest then
-            pending, exhausted = self._admit(X, hashes, tags)
+            pending, left_out = self._admit(X, hashes, tags)
+            if not pending:
+                break
             self._finish(pending)
             done += pending
-            if not (exhausted and pending and self.remaining > 0):
+            if not left_out:
                 break
         out = [self._memory.get(h) for h in hashes]
         if self.callback is not None and done:
             self.callback(self.progress([self._memory[h] for h, *_ in done]))
-        if exhausted or (self.remaining == 0 and any(o is None for o in out)):
+        if any(o is None for o in out):
             raise BudgetExhausted(f"budget of {self.budget_walks} walks spent")
         return out  # type: ignore[return-value]
 
-    def _admit(self, X, hashes, tags) -> tuple[list, bool]:
-        """Rows for the designs not yet evaluated, as far as the budget allows: ([(hash, seq, x, batch)], exhausted).
+    def _admit(self, X, hashes, tags) -> tuple[list, int]:
+        """The next rows to evaluate, and how many new designs of X wait: ([(hash, seq, x, batch)], waiting).
 
-        New rows form one batch, numbered by the seq of its first row; a row left running by a
-        crash keeps the batch it was admitted in.
+        Rows left running by a crash come first and alone: they keep their seq and batch, and the
+        designs after them are admitted once they are done, on the walks they leave, as in the run
+        that was interrupted. Otherwise the new designs, in order, as many as the walks left admit
+        (`admits`), form one batch numbered by the seq of its first row.
         """
         pending: list[tuple[str, int, np.ndarray, int]] = []
+        new: list[int] = []
         planned: set = set()
-        used, cap, new_rows = self.n_evaluations, self.evaluation_cap, 0
-        batch = None
         for i, (x, h) in enumerate(zip(X, hashes)):
             if h in self._memory or h in planned:  # done, or twice in one batch: evaluate once
                 continue
-            row = self.store.lookup(x) if self.store is not None else None
-            if row is not None and row.status == "running":
-                seq, row_batch = row.seq, row.batch  # left by a crash: evaluate again under the same row
-            else:
-                if used + new_rows >= cap:
-                    return pending, True
-                new_rows += 1
-                if batch is None:
-                    batch = self.store.count() if self.store is not None else self._next_seq
-                seq = self.store.insert_running(x, tags[i], batch) if self.store is not None else self._next_seq
-                self._next_seq = max(self._next_seq, seq + 1)
-                row_batch = batch
             planned.add(h)
-            pending.append((h, seq, x, row_batch))
-        return pending, False
+            row = self.store.lookup(x) if self.store is not None else None
+            if row is not None and row.status == "running":  # left by a crash: evaluate again under the same row
+                pending.append((h, row.seq, x, row.batch))
+            else:
+                new.append(i)
+        if pending:
+            return pending, len(new)
+        admitted = new[: self.admissible]
+        batch = self.store.count() if self.store is not None else self._next_seq
+        for i in admitted:
+            x = X[i]
+            seq = self.store.insert_running(x, tags[i], batch) if self.store is not None else self._next_seq
+            self._next_seq = max(self._next_seq, seq + 1)
+            pending.append((hashes[i], seq, x, batch))
+        return pending, len(new) - len(admitted)
 
     def _finish(self, pending) -> None:
         """Evaluate the admitted designs, batch by batch, and record their outcomes."""
         for batch in sorted({b for *_, b in pending}):
             group = [p for p in pending if p[3] == batch]
-            problem = self.problem.for_batch(batch, self.incumbent(batch))
+            first_stage_only = self.first_stage_only(batch)
+            problem = self.problem.for_batch(batch, FIRST_STAGE_ONLY if first_stage_only else self.incumbent(batch))
             outcomes = self._run(problem, [x for _, _, x, _ in group])
             for (h, seq, x, _), outcome in zip(group, outcomes):
+                if first_stage_only:  # admitted at the cost of its first stage: a failure ran no more
+                    outcome = {**outcome, "first_stage_only": True}
+                    if outcome.get("status") == "failed":
+                        outcome["n_walks"] = min(ranking.n_walks(outcome), self.first_stage_walks)
                 ev = Evaluation(x=x, objective=float(outcome.get("objective", math.inf)),
                                 feasible=bool(outcome.get("feasible", False)), metrics=outcome, seq=seq,
                                 status=outcome.get("status", "ok"), batch=batch)

@@ -91,9 +91,8 @@ class SaoOptions:
     #: filled as before, without the spacing.
     local_spacing: float = 0.0
     #: Refit the ensemble once at least this many evaluations have come in since its last fit (1:
-    #: every round). In a racing run's last ~8 full-cost evaluations' worth of walks, a round shrinks
-    #: to the few candidates the budget can still pay for in full, and each would otherwise refit
-    #: the ensemble on all the data for 1-7 new points; those rounds reuse the last fit instead.
+    #: every round; a round of a racing run keeps its `batch_size` to the end of the budget, see
+    #: `round_size`, so this is every `refit_every / batch_size` rounds there too).
     refit_every: int = 1
     de_popsize: int = 8
     de_maxiter: int = 40
@@ -283,6 +282,22 @@ def _best_key(evaluations) -> tuple:
     return (True, True, 0.0) if best is None else ranking.key_of(best)[:3]
 
 
+def round_size(evaluator: Evaluator, walks_left: int, batch_size: int) -> int:
+    """Candidates of the next round when `walks_left` walks are left: 0 ends the run.
+
+    `batch_size` while a candidate fits at its full cost K (the evaluator admits as many at a time
+    as the walks pay for in full, and the rest as a racing problem's walks come back: no smaller
+    round, no refit for it); at most the candidates the walks pay for at the least a candidate
+    costs (K, or a racing problem's first stage). Below K walks, the one last round: as many
+    candidates as the walks pay for at the cost of their first stage (0 for a problem that does not
+    race in stages), which spends the budget to the walk. With K = 1: min(batch_size, walks_left).
+    """
+    least = evaluator.first_stage_walks or evaluator.walks_per_evaluation
+    if walks_left >= evaluator.walks_per_evaluation:
+        return min(batch_size, walks_left // least)
+    return evaluator.admits(walks_left)
+
+
 def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, timings: dict | None = None,
             prior: bool = True) -> None:
     """Spend the evaluator's budget on approximated optimization.
@@ -313,7 +328,13 @@ def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, 
         round_index = 0
         trust, successes, failures = options.trust_initial, 0, 0
         fitted_on = 0  # evaluations the ensemble was last fitted on
-        while len(seen) < evaluator.evaluation_cap:
+        while True:
+            # The walks left at this point of the run, from what the method has seen (in a resumed
+            # run, the store also holds the rows still to be replayed): rounds replay as they were.
+            size = round_size(evaluator, evaluator.budget_walks - ranking.total_walks(e.metrics for e in seen.values()),
+                              options.batch_size)
+            if size <= 0:
+                break
             best_before = _best_key(seen.values())
             start = time.perf_counter()
             evaluations = list(seen.values())
@@ -322,7 +343,6 @@ def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, 
                 ensemble.fit(X, _responses(problem, evaluations))
                 fitted_on = len(evaluations)
             fitted = time.perf_counter()
-            size = min(options.batch_size, evaluator.evaluation_cap - len(seen))
             U, tags = propose_batch(problem, evaluations, ensemble, options, np.random.default_rng([seed, round_index]), size,
                                     trust)
             mid = time.perf_counter()
