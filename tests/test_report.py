@@ -476,11 +476,12 @@ def test_viewer_without_display_says_so_and_points_to_video(monkeypatch, capsys)
 
 @pytest.fixture(scope="module")
 def robust_run(tmp_path_factory):
-    """A tiny robust run (walking required, K = 2, 2 hold-out draws) around the default gait, which slides
-    more than a third of its distance: no evaluation meets the chance constraint. Its printed result too."""
+    """A tiny robust run (walking required, K = 2, 2 hold-out draws) around the default gait, asked for 30
+    steps in 4.8 s (it takes about 9): no evaluation meets the chance constraint."""
     root = tmp_path_factory.mktemp("robust")
     config = root / "robust.toml"
-    config.write_text("[robust]\nstages = [1, 2]\nholdout_top = 2\nholdout_draws = 2\n[bounds]\n"
+    config.write_text("[robust]\nstages = [1, 2]\nholdout_top = 2\nholdout_draws = 2\n[walking]\nmin_steps = 30\n"
+                      "[bounds]\n"
                       + "".join(f"{n} = [{v - 0.2:.3f}, {v + 0.2:.3f}]\n" for n, v in zip(PARAMETER_NAMES, DEFAULT_GAIT)))
     out = root / "run"
     rc = main(["optimize", "--method", "random", "--budget", "6", "--workers", "serial", "--config", str(config),
@@ -508,8 +509,9 @@ def test_a_robust_run_with_no_chance_feasible_evaluation_is_labelled_as_what_it_
     judged = facts["judged"]
     eq = "nominal walk: Eq. 11-14 (straight, upright, no fall)"
     assert judged[eq].startswith("holds" if paper_ok else "fails")
-    walking_ok = (m["steps"] >= 5 and m["air_fraction"] >= 0.5 and m["clearance_mm"] >= 5.0
-                  and m["slip_mm"] <= max(m["forward_mm"], 0.0) / 3)
+    walking_ok = (m["steps"] >= 30 and m["air_fraction"] >= 0.5 and m["clearance_mm"] >= 5.0
+                  and m["slip_mm"] <= max(max(m["forward_mm"], 0.0) / 3,
+                                          min(4.0 * m["steps"], 2 * max(m["forward_mm"], 0.0) / 3)))
     assert judged["nominal walk: walking required"].startswith(
         "holds" if walking_ok else "fails")
     chance = [k for k in judged if k.startswith("hold-out: chance constraint")]

@@ -48,21 +48,37 @@ def test_a_backward_walk_may_not_slip_at_all():
     assert WALKING.violations(**{**WALKS, "forward_mm": -20.0})[3] == pytest.approx(10.0)
 
 
+@pytest.mark.parametrize("forward_mm, steps, slip_mm, violation", [
+    (30.0, 8, 20.0, 0.0),    # a short stride: Z_f / 3 = 10 mm, but 8 steps may slide 4 mm each, up to 2 Z_f / 3 = 20
+    (30.0, 8, 21.0, 1.0),    # ... and no more than 2 Z_f / 3
+    (30.0, 20, 25.0, 5.0),   # a shuffle of many steps: the floor stops at 2 Z_f / 3, slip comparable to Z_f fails
+    (150.0, 8, 50.0, 0.0),   # a long stride: Z_f / 3 = 50 mm is the larger bound
+    (60.0, 5, 21.0, 1.0),    # 5 steps x 4 mm = 20 mm = Z_f / 3
+])
+def test_the_slip_bound_is_a_third_of_z_f_or_4_mm_a_step_up_to_two_thirds(forward_mm, steps, slip_mm, violation):
+    """slip <= max(Z_f / 3, min(4 mm x steps, 2 Z_f / 3)): the per-step floor of docs/benchmarks/slip.md."""
+    v = WALKING.violations(**{**WALKS, "forward_mm": forward_mm, "steps": steps, "slip_mm": slip_mm})
+    assert v[3] == pytest.approx(violation)
+    off = WalkingConstraints(slip_per_step_mm=0.0)  # the rule before the floor: Z_f / 3 alone
+    assert off.violations(**{**WALKS, "forward_mm": 30.0, "slip_mm": 20.0})[3] == pytest.approx(10.0)
+
+
 def test_walking_is_in_the_default_problem_and_verify_and_not_in_the_papers(toed_sim):
     robust, paper = RunConfig().problem(), load_config(None, {"objective": "paper"}).problem()
     assert robust.walking == WALKING and paper.walking is None
     assert robust.single_walk().walking == WALKING  # what verify scores each walk with
-    # The documented default gait steps (9 landings, 59 % in the air) but slides more than a third of
-    # its Z_f and lifts its feet under 5 mm: feasible for the paper, not for the walking problem.
+    # The documented default gait steps (9 landings, 59 % in the air) and slides more than a third of its
+    # Z_f, but under 4 mm a step (the slip bound's floor), and lifts its feet under 5 mm: feasible for the
+    # paper, not for the walking problem, by its clearance alone.
     m = walk_metrics(toed_sim.walk(DEFAULT_GAIT))
     assert m["steps"] >= 5 and m["air_fraction"] >= 0.5
-    assert m["slip_mm"] > m["forward_mm"] / 3 and m["clearance_mm"] < 5.0
+    assert m["forward_mm"] / 3 < m["slip_mm"] <= min(4.0 * m["steps"], 2 * m["forward_mm"] / 3)
+    assert m["clearance_mm"] < 5.0
     plain = GaitProblem()
     assert plain.score(m)["feasible"]
     walking = replace(plain, walking=WALKING).score(m)
     assert not walking["feasible"]
-    assert walking["penalty"] == pytest.approx(
-        (m["slip_mm"] - m["forward_mm"] / 3) + (5.0 - m["clearance_mm"]))
+    assert walking["penalty"] == pytest.approx(5.0 - m["clearance_mm"])
 
 
 def test_a_robot_standing_still_is_not_walking(toed_sim):

@@ -237,7 +237,7 @@ class RunConfig:
 LATER_DEFAULTS = {"prior_centre": [], "sao.local_choice": "lcb", "sao.local_spacing": 0.0, "sao.refit_every": 1,
                   "sao.surrogate.minibatch": 64, "sao.surrogate.minibatch_at_first_fit": True,
                   "robust.skipped_walks": "nominal", "robust.chance_measure": "penalty", "robot.foot_start": "paper",
-                  "gait.family": "paper"}
+                  "gait.family": "paper", "walking.slip_per_step_mm": 0.0, "walking.shuffle_slip_ratio": 2.0 / 3.0}
 
 
 def without_later_defaults(d: dict, prefix: str = "") -> dict:
@@ -269,6 +269,8 @@ RANGES = {
     "walking.min_air_fraction": (0.0, 1.0),
     "walking.min_clearance_mm": (0.0, 100.0),
     "walking.max_slip_ratio": (0.0, 10.0),
+    "walking.slip_per_step_mm": (0.0, 100.0),
+    "walking.shuffle_slip_ratio": (0.0, 10.0),
     "robust.perturbation_seed": (0, 2**32 - 1),
     "simulation.timestep_s": (1e-5, 0.005),
     "simulation.floor_friction": SIM_RANGES["floor_friction"],

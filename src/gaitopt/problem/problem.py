@@ -16,7 +16,16 @@ own unit, so the search has a gradient towards walking:
     v_steps     = max(min_steps - steps, 0)                          landings, both feet
     v_air       = 100 * max(min_air_fraction - air_fraction, 0)      percentage points
     v_clearance = max(min_clearance_mm - clearance_mm, 0)            mm
-    v_slip      = max(slip_mm - max_slip_ratio * max(Z_f, 0), 0)     mm
+    v_slip      = max(slip_mm - allowed_slip_mm, 0)                  mm
+    allowed_slip_mm = max(max_slip_ratio Z, min(slip_per_step_mm steps, shuffle_slip_ratio Z)), Z = max(Z_f, 0)
+
+Why the slip bound has a floor per step: a walk whose soles do not slide reads about 2 mm of
+`slip_mm` a landing (placo's ZMP walk: 1.8-2.3 mm a step on floors of friction 0.4-1.0; standing
+still 0.5 mm in 4.8 s), so Z_f / 3 alone failed short strides that slide that little (14 of the
+demo gait's 41 slip failures under verify's draws slid 1.9-3.8 mm a step). 4 mm a landing is twice
+the ZMP walk's reading; walking gaits slid at most 6.7 mm a step, shuffles at least 10.2. The cap,
+2 Z_f / 3, keeps a shuffle (slip comparable to Z_f) infeasible however many steps it counts
+(docs/benchmarks/slip.md, benchmarks/slip_per_step.py).
 
 (metrics: simulation.metrics). The paper's problem (`--objective paper`) has none of them.
 
@@ -79,7 +88,7 @@ CONSTRAINT_LABELS = {
     "steps": "at least min_steps landings",
     "air": "a foot in the air >= min_air_fraction of 0.3-3.3 s",
     "clearance": "swing clearance >= min_clearance_mm",
-    "slip": "slip <= max_slip_ratio x Z_f",
+    "slip": "slip within its bound (Z_f / 3, or a few mm a step up to 2 Z_f / 3)",
 }
 #: Responses the surrogate models for the gait problem, in this order.
 GAIT_RESPONSES = ("forward_mm", "lateral_mm", "yaw_deg", "com_height_mm", "completion")
@@ -109,8 +118,18 @@ class WalkingConstraints:
     min_air_fraction: float = 0.5
     #: Median peak height of the swing foot's sole above the floor, mm.
     min_clearance_mm: float = 5.0
-    #: Foot slip at most this share of the forward distance Z_f.
+    #: Foot slip at most this share of the forward distance Z_f ...
     max_slip_ratio: float = 1.0 / 3.0
+    #: ... or, when more, this much per landing, mm (0: no floor, the rule before 2026-12-23) ...
+    slip_per_step_mm: float = 4.0
+    #: ... but the floor never above this share of Z_f (a shuffle stays infeasible).
+    shuffle_slip_ratio: float = 2.0 / 3.0
+
+    def allowed_slip_mm(self, steps, forward_mm):
+        """The slip a walk may have, mm (see the module docstring); arrays broadcast."""
+        z = np.maximum(np.asarray(forward_mm, dtype=float), 0.0)
+        floor = np.minimum(self.slip_per_step_mm * np.asarray(steps, dtype=float), self.shuffle_slip_ratio * z)
+        return np.maximum(self.max_slip_ratio * z, floor)
 
     def violations(self, steps, air_fraction, clearance_mm, slip_mm, forward_mm) -> np.ndarray:
         """(v_steps, v_air, v_clearance, v_slip), >= 0; arrays broadcast (..., 4)."""
@@ -118,8 +137,7 @@ class WalkingConstraints:
             np.maximum(self.min_steps - np.asarray(steps, dtype=float), 0.0),
             100.0 * np.maximum(self.min_air_fraction - np.asarray(air_fraction, dtype=float), 0.0),
             np.maximum(self.min_clearance_mm - np.asarray(clearance_mm, dtype=float), 0.0),
-            np.maximum(np.asarray(slip_mm, dtype=float) - self.max_slip_ratio
-                       * np.maximum(np.asarray(forward_mm, dtype=float), 0.0), 0.0),
+            np.maximum(np.asarray(slip_mm, dtype=float) - self.allowed_slip_mm(steps, forward_mm), 0.0),
         ]
         return np.stack(np.broadcast_arrays(*v), axis=-1)
 
