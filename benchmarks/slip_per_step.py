@@ -55,7 +55,7 @@ from slip_metric import MIN_FORCE_N, sole_sides
 
 from gaitopt.config import load_config
 from gaitopt.problem.defaults import DEFAULT_GAIT
-from gaitopt.simulation.metrics import outline_gyration_radius_m, sole_slip_speed, walk_metrics
+from gaitopt.simulation.metrics import sole_slip_rows, walk_metrics
 from gaitopt.simulation.perturbations import NOMINAL, Perturbation, draw_perturbations
 from gaitopt.simulation.settings import sole_floor_geoms
 from gaitopt.verify import VERIFY_DRAWS, VERIFY_SEED
@@ -124,19 +124,10 @@ def gaits() -> dict[str, np.ndarray | str]:
 
 
 def slip_split_mm(traj) -> dict[str, float]:
-    """slip_mm of simulation.metrics.walk_metrics, recomputed a row at a time, summed over WINDOWS (mm)."""
+    """slip_mm of simulation.metrics.walk_metrics, row by row (metrics.sole_slip_rows), summed over WINDOWS (mm)."""
     end = int(traj.sample_rows[-1])
-    dt = traj.settings.timestep_s
-    contact = traj.contact[1 : end + 1]
-    foot = traj.foot_params
-    gyration = outline_gyration_radius_m(foot.length_m, foot.width_m)
-    lever = np.zeros((end + 1, 2, 3))
-    lever[..., :2] = np.nan_to_num(traj.foot_cop_m[: end + 1]) - traj.sole_pos_m[: end + 1, :, :2]
-    lever[..., 2] = -traj.sole_pos_m[: end + 1, :, 2]
-    omega = traj.sole_angvel_rad_s[: end + 1]
-    vel = traj.sole_vel_m_s[: end + 1] + np.cross(omega, lever)
-    speed = sum(sole_slip_speed(vel[1:, k, :2], omega[1:, k, 2], gyration) * contact[:, k] for k in range(2))
-    per_row = speed * dt * 1e3
+    speeds, _ = sole_slip_rows(traj, end)
+    per_row = (speeds[0] + speeds[1]) * traj.settings.timestep_s * 1e3
     t = traj.time_s[1 : end + 1]
     out = {name: float(per_row[(t > a) & (t <= b)].sum()) for name, (a, b) in WINDOWS.items()}
     out["total"] = float(per_row.sum())

@@ -137,6 +137,24 @@ def sole_slip_speed(velocity_xy: np.ndarray, twist_rad_s: np.ndarray, gyration_m
     return np.sqrt(np.sum(velocity_xy**2, axis=-1) + (twist_rad_s * gyration_m) ** 2)
 
 
+def sole_slip_rows(traj, end: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Per foot (left, right), at rows 1..end of a walk: the sole material's RMS sliding speed over its contact
+    patch, m/s (the CoP's sole point plus the twist over the outline's radius of gyration), and the sole's twist
+    rate about the vertical, rad/s; both 0 where the foot is off the floor. Summed times the time step they are
+    `slip_mm` and `twist_deg`."""
+    contact = traj.contact[1 : end + 1]
+    foot = traj.foot_params
+    gyration = outline_gyration_radius_m(foot.length_m, foot.width_m)
+    lever = np.zeros((end + 1, 2, 3))
+    lever[..., :2] = np.nan_to_num(traj.foot_cop_m[: end + 1]) - traj.sole_pos_m[: end + 1, :, :2]
+    lever[..., 2] = -traj.sole_pos_m[: end + 1, :, 2]
+    omega = traj.sole_angvel_rad_s[: end + 1]
+    vel = traj.sole_vel_m_s[: end + 1] + np.cross(omega, lever)
+    speeds = [sole_slip_speed(vel[1:, k, :2], omega[1:, k, 2], gyration) * contact[:, k] for k in range(2)]
+    twists = [np.abs(omega[1:, k, 2]) * contact[:, k] for k in range(2)]
+    return speeds, twists
+
+
 def share_stats(part: np.ndarray, whole: np.ndarray, mask: np.ndarray) -> tuple[float, float]:
     """Mean and 95th percentile of part / whole over the masked entries (0, 0 when none)."""
     if not mask.any():
@@ -158,18 +176,9 @@ def walk_metrics(traj) -> dict:
     walked = end > 0
 
     # Slip: the sole material under each foot's CoP, plus its twist over the patch.
-    foot = traj.foot_params
-    gyration = outline_gyration_radius_m(foot.length_m, foot.width_m)
-    lever = np.zeros((end + 1, 2, 3))
-    lever[..., :2] = np.nan_to_num(traj.foot_cop_m[: end + 1]) - traj.sole_pos_m[: end + 1, :, :2]
-    lever[..., 2] = -traj.sole_pos_m[: end + 1, :, 2]
-    omega = traj.sole_angvel_rad_s[: end + 1]
-    vel = traj.sole_vel_m_s[: end + 1] + np.cross(omega, lever)
-    slips, twists = [], []
-    for k in range(2):
-        speed = sole_slip_speed(vel[1:, k, :2], omega[1:, k, 2], gyration)
-        slips.append(float(np.sum(speed * contact[:, k]) * dt * 1e3))
-        twists.append(float(np.degrees(np.sum(np.abs(omega[1:, k, 2]) * contact[:, k]) * dt)))
+    speeds, twist_rates = sole_slip_rows(traj, end)
+    slips = [float(np.sum(v) * dt * 1e3) for v in speeds]
+    twists = [float(np.degrees(np.sum(w) * dt)) for w in twist_rates]
     stance = contact.sum(axis=0) * dt
     duration = end * dt
     air_steps = max(1, round(MIN_AIR_S / dt))
