@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from .executors.cores import available_cores
-from .problem.problem import (CONSTRAINT_LABELS, GAMMA, PAPER_CONSTRAINTS, PAPER_FORWARD_MM, WALKING_CONSTRAINTS,
+from .problem.problem import (CONSTRAINT_LABELS, PAPER_CONSTRAINTS, PAPER_FORWARD_MM, WALKING_CONSTRAINTS,
                               GaitProblem, com_height_min_mm)
 from .problem.ranking import rank_key, ranked
 from .simulation.perturbations import FACTORS, Perturbation, PerturbationRanges, draw_perturbations, only_factor
@@ -284,7 +284,7 @@ def result_rows(problem: GaitProblem, nominal: dict, search: dict | None = None,
     """
     single = problem.single_walk()
     v = single.constraint_violations(nominal)
-    f = -float(nominal["forward_mm"]) + GAMMA * sum(v.values())
+    f = single.score(nominal)["objective"]
     rows = [("nominal walk: Eq. 11-14 (straight, upright, no fall)", _holds(v, PAPER_CONSTRAINTS), "holds")]
     if single.walking is not None:
         rows.append(("nominal walk: walking required", _holds(v, WALKING_CONSTRAINTS), "-"))
