@@ -301,6 +301,10 @@ def _after_run(args, config, problem, out: Path, x, feasible: bool) -> dict:
             write_json(path, v)
             write_nominal_walk(path, problem, x, walk)  # the walk the report draws
         extra["feasible_rate"] = v["feasible_rate"]
+        if "survival_rate" in v:  # a verify.json of an older version has neither
+            extra["survival_rate"] = v["survival_rate"]
+            rows = breaks_rows(v["breaks"])
+            extra["breaks_most"] = f"{rows[0][0]}, in {rows[0][2]} of {v['breaks']['walks']} walks" if rows else "nothing"
         extra["verified_forward_median_mm"] = v["forward_mm"]["median"]
         extra["verified_slip_median_mm"] = v["slip_mm"]["median"]
         extra["contact_model_within_tolerance"] = v["contact_model_within_tolerance"]
