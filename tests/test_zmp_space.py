@@ -19,6 +19,12 @@ from gaitopt.zmp.evaluate import walk_zmp  # noqa: E402
 from gaitopt.zmp.space import VARIABLES, ZmpSpace, design_space  # noqa: E402
 
 
+def problem_paper_centre():
+    from gaitopt.problem.defaults import DEFAULT_GAIT
+
+    return np.asarray(DEFAULT_GAIT, dtype=float)[None, :]
+
+
 @pytest.fixture(scope="module")
 def problem():
     return GaitProblem(space=ZmpSpace(), walking=WalkingConstraints())
@@ -45,6 +51,8 @@ def test_the_default_design_walks_bit_for_bit_as_gaitopt_zmp(problem):
     assert np.array_equal(walked.qpos, planned.qpos) and walked.samples == 240
     out = problem.evaluate(ZmpSpace().default_design())
     assert out["forward_mm"] > 50.0 and out["steps"] >= 5  # placo's default walk steps forward
+    assert 0.0 < out["plan_s"] < 60.0  # the plan's cost, reported beside the walk's
+    assert "plan_s" not in GaitProblem().evaluate(problem_paper_centre()[0])  # Eq. 1 plans nothing
 
 
 def test_a_design_the_engine_cannot_plan_is_a_failed_walk_not_a_crash(problem):

@@ -391,7 +391,17 @@ class GaitProblem(Problem):
                 raise
             return [evaluate_task(self, x) for x in xs]
         share = (time.perf_counter() - start) / max(len(xs), 1)
-        return [{**r, "n_walks": 1, "status": "ok", "wall_s": share} for r in runs]
+        return [{**r, "n_walks": 1, "status": "ok", "wall_s": share, **self.plan_cost(x)} for r, x in zip(runs, xs)]
+
+    def plan_cost(self, x) -> dict:
+        """{"plan_s": the walk engine's planning time of x, s} for a space that plans (zmp.space), else {}: the
+        plan's cost beside the walk's (`wall_s` includes it the first time a process plans x)."""
+        if not hasattr(self.space, "plan"):
+            return {}
+        try:
+            return {"plan_s": float(self.space.plan(np.asarray(x, dtype=float), self.foot).plan_s)}
+        except (ValueError, RuntimeError):  # not planned: the walk is a recorded failure already
+            return {"plan_s": 0.0}
 
     def objective_from_responses(self, responses: np.ndarray) -> np.ndarray:
         r = np.asarray(responses, dtype=float)
@@ -595,12 +605,12 @@ class RobustGaitProblem(GaitProblem):
             return [evaluate_task(self, x) for x in xs]
         share = (time.perf_counter() - start) / max(len(xs), 1)
         out = []
-        for walks in runs:
+        for x, walks in zip(xs, runs):
             r = walks[0]
             score = robust_score([w["penalty"] for w in walks], [w["forward_mm"] for w in walks],
                                  self.walks_per_evaluation, self.quantile, self.chance, self.skipped_walks,
                                  self.chance_measure)
-            out.append({**r, "nominal_objective": r["objective"], "nominal_feasible": r["feasible"],
+            out.append({**r, **self.plan_cost(x), "nominal_objective": r["objective"], "nominal_feasible": r["feasible"],
                         "nominal_penalty": r["penalty"], **score,
                         "penalty": score["chance_penalty"], "status": "ok", "wall_s": share,
                         "walk_forward_mm": [w["forward_mm"] for w in walks],

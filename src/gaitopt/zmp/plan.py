@@ -34,6 +34,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import time
 from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
@@ -163,6 +164,8 @@ class ZmpWalk:
     ik_com_error_mm: float
     #: The sole rectangle the planner used: length, width, mm.
     planning_foot_mm: tuple = field(default=(0.0, 0.0))
+    #: Wall time of the plan (footsteps, pattern and IK), s.
+    plan_s: float = 0.0
 
     @property
     def duration_s(self) -> float:
@@ -252,6 +255,7 @@ def _home_feet_m(params: RobotParams, foot: str) -> dict:
 def plan_walk(zp: ZmpParams | None = None, foot: str = "toed", params: RobotParams | None = None) -> ZmpWalk:
     """Plan a straight ZMP walk with placo and solve its joints every 20 ms (see the module docstring)."""
     placo = require_placo()
+    started = time.perf_counter()
     _seed_c_rand()
     zp = zp or ZmpParams()
     params = params or default_robot_params(foot)
@@ -370,5 +374,5 @@ def plan_walk(zp: ZmpParams | None = None, foot: str = "toed", params: RobotPara
         zmp_m=np.array(zmp),
         zmp_inside_mm=np.array(inside), double_support=np.array(both), support_polygons=polygons,
         footsteps=steps_xy, single_supports=singles, ik_foot_error_mm=foot_err * 1e3, ik_com_error_mm=com_err * 1e3,
-        planning_foot_mm=(rect.length_m * 1e3, planning_width * 1e3),
+        planning_foot_mm=(rect.length_m * 1e3, planning_width * 1e3), plan_s=time.perf_counter() - started,
     )
