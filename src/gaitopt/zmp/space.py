@@ -25,8 +25,9 @@ Design noise (simulation.perturbations' `design` factor) reaches these commands 
 Eq. 1's form that +-0.5 deg on each of the 16 coefficients would make (gait.functions.design_error),
 added to the planned leg commands (`design_noise_on = "commands"`), so every space is perturbed alike.
 
-Bounds (`VARIABLES`): within `ZmpParams.RANGES`, narrowed to where plans succeed and the
-servos keep up. The prior centre is placo's default walk (`ZmpParams()`).
+Bounds (`VARIABLES`): inside `ZmpParams.RANGES`, around placo's defaults; where in them the planner
+refuses a design has not been mapped (such a design is a recorded failed walk). The prior centre is
+placo's default walk (`ZmpParams()`).
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..errors import InputError, check_choice
+from ..errors import check_choice
 from ..gait.space import FAMILIES, GYRO_VARIABLES, PAPER_SPACE, STABILIZERS, GaitSpace
 from .commands import frame_gait
 from .plan import ZmpParams, plan_walk
@@ -109,8 +110,7 @@ class ZmpSpace:
 
     def default_design(self) -> np.ndarray:
         """placo's default walk (ZmpParams()) in this space, gains 0: the prior centre."""
-        zp = ZmpParams()
-        return np.array([getattr(zp, v[3]) for v in VARIABLES] + [0.0] * (self.dim - len(VARIABLES)))
+        return self.design(ZmpParams())
 
     def widen(self, x16=None) -> np.ndarray:
         """The prior centre when walking is required (gait.space widens the default Eq. 1 gait): the default walk."""
@@ -166,15 +166,6 @@ class ZmpSpace:
     def describe(self) -> str:
         """One line naming the space, e.g. 'zmp walk engine (7)' or 'zmp walk engine + gyro (11)'."""
         return f"zmp walk engine{' + gyro' if self.stabilizer == 'gyro' else ''} ({self.dim})"
-
-
-def plan_failure(space, x, foot: str) -> str:
-    """Why design x of a walk engine space cannot be planned (the planner's one-line error), or "" when it can."""
-    try:
-        space.plan(x, foot)
-    except (InputError, ValueError, RuntimeError) as exc:
-        return f"not planned: {exc}"
-    return ""
 
 
 def design_space(value: dict | None):
