@@ -3,14 +3,15 @@
 Three configurations of `gaitopt optimize`, each run with sao on the toed foot at the same walk
 budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_runs.py):
 
-- `walking` (the default): walking required, searched at the search setting (RK4 2.5 ms),
-  racing in stages 1/4/16 against the incumbent with fresh draws per batch, the result chosen
-  among the top 5 on 15 hold-out draws at the verify setting;
+- `walking` (the default until issue 37, Eq. 1's 16 coefficients): walking required, searched at the
+  search setting (RK4 2.5 ms), racing in stages 1/4/16 against the incumbent with fresh draws per
+  batch, the result chosen among the top 5 on 15 hold-out draws at the verify setting. Every config
+  but the `zmp` ones is on Eq. 1's space (`PAPER`); `zmp` is today's default (config.DEFAULT_SPACE);
 - `previous` (the default until issue 19): no walking constraints, K = 5 walks (racing after the
   nominal one) on 4 draws shared by the whole run, searched at the verify setting (RK4 1 ms);
 - `paper`: the paper's Eq. 16 on the nominal walk, searched at the search setting;
-- `flat`: the default on the flat sole of the same outline (issue 21: toes against a flat sole);
-- `codesign`: the default with the toed foot's parameters designed beside the gait (`--codesign
+- `flat`: `walking` on the flat sole of the same outline (issue 21: toes against a flat sole);
+- `codesign`: `walking` with the toed foot's parameters designed beside the gait (`--codesign
   foot`, bounds `[robot.foot]`: issue 21's co-design against the paper's foot at equal walks),
   its prior started at the paper's foot (`[robot] foot_start = "paper"`, the only start until the
   twelve seeds below);
@@ -22,35 +23,39 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   now the package's start (`foot_start = "short"`). This config still gives its centre as
   `prior_centre`, as its stored rows were made: the package's own start maps its first prior design
   sole-flat, which moves it by 1e-16 of the unit box, so a run of it is a new draw, not a replay;
-- `lean`: the default with sao's fit made cheaper (64-row gradient steps at every fit, a refit only
+- `lean`: `walking` with sao's fit made cheaper (64-row gradient steps at every fit, a refit only
   once a round's worth of new evaluations is in: issue 20's own time per walk); `lean-refit` and
   `lean-minibatch` are each of its two changes alone;
-- `observed`: the default with a candidate stopped by racing scored on what its perturbed walks
+- `observed`: `walking` with a candidate stopped by racing scored on what its perturbed walks
   showed (`[robust] skipped_walks = "observed"`): its walks not run count as its perturbed walks
   that were run, not as its nominal walk (issue 20's robust target: verified feasibility; worse
   than the default in seeds 0-2, BENCHMARKS.md);
-- `single-network`: the default with sao's surrogate one network instead of an ensemble of five
+- `single-network`: `walking` with sao's surrogate one network instead of an ensemble of five
   (`[sao.surrogate] n_models = 1`: no spread, so no confidence bound to explore by; a fifth of the
   fit's cost). The paper objective's ablation is where it came from (issue 20's item 3).
-- `counted`: the default with the chance constraint counting failed walks, each at a cost of its own
+- `counted`: `walking` with the chance constraint counting failed walks, each at a cost of its own
   beside its P (`[robust] chance_measure = "count"`), and a stopped candidate's walks not run failing in
   the share its walks run failed, the nominal one included (`skipped_walks = "share"`): a candidate
   whose nominal walk failed by a hair and one whose perturbed walks slid are scored on one footing
   (issue 20's robust target: verified feasibility).
-- `stages-8`: the default with racing's middle stage at 8 walks instead of 4 (`[robust] stages =
+- `stages-8`: `walking` with racing's middle stage at 8 walks instead of 4 (`[robust] stages =
   [1, 8, 16]`): a candidate stopped by racing has shown 7 perturbed walks, not 3. Its 8 walks not
   run count as its nominal one, and 4 or more failures among the 7 break the chance constraint (of
   the default's 3, none can: 3 failures of 16 still hold at 0.8). Each candidate that passes its
   nominal walk costs more (issue 20's robust target: verified feasibility; worse than the default
   in seeds 0-2, BENCHMARKS.md).
-- `gyro`: the default with the torso-rate feedback and its four gains designed beside the gait
+- `gyro`: `walking` with the torso-rate feedback and its four gains designed beside the gait
   (`--stabilizer gyro`, gait.space): the one change measured to buy robustness under the previous
   objective (BENCHMARKS.md, "What the search can express"), tried on the robust target.
-- `zmp`: the default objective on the ZMP walk engine's parameters instead of Eq. 1's 16 coefficients
+- `zmp` (the default): the robust objective on the ZMP walk engine's parameters instead of Eq. 1's 16 coefficients
   (`--space zmp`, zmp.space: step length, cycle, CoM height, foot lift, ZMP margin, double support,
   trunk pitch; each candidate planned by placo in the worker), prior centred on placo's default walk;
   `zmp-gyro` the same with the gyro's four gains beside them; `zmp-default` that default walk itself,
   not searched (0 walks of search), verified as the others are (issue 37: which space holds best);
+  `zmp-chance95` the walk engine with the chance constraint at 0.95 instead of 0.8: all 16 of a
+  candidate's walks must hold (ceil(0.95 x 16) = 16; at 0.8, 13), so the search cannot trade 3
+  failed walks in 16 for distance (issue 37's target: 95 % of new draws); `zmp-flat` the walk engine
+  on the flat sole (the toes' claim on today's default; the co-design is Eq. 1's alone);
 - `gyro-prior`: `gyro` with its prior designs drawn around the default gait with nonzero gains,
   `GYRO_PRIOR_GAINS_S`: the mean of the gains that `gyro`'s seeds 0 and 1 found, whose results held
   on 64-66 % of new draws, where seeds 2 and 3 ended with gains near 0 and held on 16-24 %. Seeds
@@ -107,26 +112,31 @@ def short_foot_centre() -> list[float]:
     return [float(v) for v in RunConfig(gait=GaitSpace(codesign="foot")).problem("search").prior_centre()]
 
 
+#: Eq. 1's space, named: every config below but the `zmp` ones was measured on it, when it was the
+#: package's default (config.DEFAULT_SPACE is the walk engine's now).
+PAPER = {"gait.family": "paper"}
 CONFIGS = {
-    "walking": {},
-    "previous": {"walking.required": False, "robust.stages": [1, 5], "robust.fresh_draws": False,
+    "walking": PAPER,
+    "previous": {**PAPER, "walking.required": False, "robust.stages": [1, 5], "robust.fresh_draws": False,
                  "robust.holdout_draws": 0, "search.integrator": "rk4", "search.timestep_s": 0.001},
-    "paper": {"objective": "paper"},
-    "flat": {"foot": "flat"},
-    "codesign": {"gait.codesign": "foot", "robot.foot_start": "paper"},
-    "codesign-short": {"gait.codesign": "foot", "prior_centre": short_foot_centre()},
-    "lean": {"sao.refit_every": 8, "sao.surrogate.minibatch_at_first_fit": False},
-    "lean-refit": {"sao.refit_every": 8},
-    "lean-minibatch": {"sao.surrogate.minibatch_at_first_fit": False},
-    "observed": {"robust.skipped_walks": "observed"},
-    "single-network": {"sao.surrogate.n_models": 1},
-    "counted": {"robust.skipped_walks": "share", "robust.chance_measure": "count"},
-    "stages-8": {"robust.stages": [1, 8, 16]},
-    "gyro": {"gait.stabilizer": "gyro"},
-    "gyro-prior": {"gait.stabilizer": "gyro", "prior_centre": gyro_prior_centre()},
+    "paper": {**PAPER, "objective": "paper"},
+    "flat": {**PAPER, "foot": "flat"},
+    "codesign": {**PAPER, "gait.codesign": "foot", "robot.foot_start": "paper"},
+    "codesign-short": {**PAPER, "gait.codesign": "foot", "prior_centre": short_foot_centre()},
+    "lean": {**PAPER, "sao.refit_every": 8, "sao.surrogate.minibatch_at_first_fit": False},
+    "lean-refit": {**PAPER, "sao.refit_every": 8},
+    "lean-minibatch": {**PAPER, "sao.surrogate.minibatch_at_first_fit": False},
+    "observed": {**PAPER, "robust.skipped_walks": "observed"},
+    "single-network": {**PAPER, "sao.surrogate.n_models": 1},
+    "counted": {**PAPER, "robust.skipped_walks": "share", "robust.chance_measure": "count"},
+    "stages-8": {**PAPER, "robust.stages": [1, 8, 16]},
+    "gyro": {**PAPER, "gait.stabilizer": "gyro"},
+    "gyro-prior": {**PAPER, "gait.stabilizer": "gyro", "prior_centre": gyro_prior_centre()},
     "zmp": {"gait.family": "zmp"},
     "zmp-gyro": {"gait.family": "zmp", "gait.stabilizer": "gyro"},
     "zmp-default": {"gait.family": "zmp"},
+    "zmp-chance95": {"gait.family": "zmp", "robust.chance": 0.95},
+    "zmp-flat": {"gait.family": "zmp", "foot": "flat"},
 }
 #: Configs that are not searched: their prior centre (the space's default design) is verified as it is.
 UNSEARCHED = ("zmp-default",)

@@ -132,6 +132,7 @@ def test_prior_from_centres_every_methods_prior_designs_on_the_given_gait(tmp_pa
     from gaitopt.config import RunConfig
     from gaitopt.gait.functions import PARAMETER_NAMES
     from gaitopt.gait.params_io import save_params
+    from gaitopt.gait.space import PAPER_SPACE
     from gaitopt.problem.defaults import DEFAULT_GAIT
     from gaitopt.storage import RunDatabase
 
@@ -144,7 +145,7 @@ def test_prior_from_centres_every_methods_prior_designs_on_the_given_gait(tmp_pa
     out = run_here(capsys, monkeypatch, *args, "--prior-from", str(tmp_path / "fit.json"))
     assert out.returncode == 0, out.stderr
     assert "1 of 16 values lie outside the bounds and are clipped: a1 90.0 ->" in out.stderr
-    problem = RunConfig(objective="paper", prior_centre=tuple(x)).problem("search")
+    problem = RunConfig(objective="paper", gait=PAPER_SPACE, prior_centre=tuple(x)).problem("search")
     expected = problem.prior_centre()
     assert not np.allclose(problem.prior_designs(expected[None, :])[0], expected)  # the sole-flat map would move it
     assert expected[0] == problem.upper[0] and expected[1:].tolist() == x[1:].tolist()
@@ -165,6 +166,7 @@ def test_fields_added_later_stay_out_of_a_run_identity_at_their_old_value():
     from dataclasses import replace
 
     from gaitopt.config import RunConfig
+    from gaitopt.gait.space import PAPER_SPACE
 
     default = RunConfig().identity()
     assert "prior_centre" not in default and "local_choice" not in default["sao"]
@@ -174,7 +176,7 @@ def test_fields_added_later_stay_out_of_a_run_identity_at_their_old_value():
     sao = RunConfig().sao
     lean = replace(sao, local_choice="thompson", local_spacing=1.0, refit_every=8,
                    surrogate=replace(sao.surrogate, minibatch=32, minibatch_at_first_fit=False))
-    other = RunConfig(prior_centre=(1.0,) * 16, sao=lean).identity()
+    other = RunConfig(gait=PAPER_SPACE, prior_centre=(1.0,) * 16, sao=lean).identity()
     assert other["prior_centre"] == [1.0] * 16 and other["sao"]["local_choice"] == "thompson"
     assert other["sao"]["refit_every"] == 8 and other["sao"]["surrogate"]["minibatch"] == 32
     assert other["sao"]["local_spacing"] == 1.0
@@ -204,6 +206,7 @@ def test_example_config_holds_every_option_at_its_default():
     from pathlib import Path
 
     from gaitopt.config import RunConfig, load_config, to_dict
+    from gaitopt.gait.space import PAPER_SPACE
 
     import tomllib
 
@@ -213,7 +216,9 @@ def test_example_config_holds_every_option_at_its_default():
     def keys(d, prefix=""):
         return {f"{prefix}{k}" for k in d} | {x for k, v in d.items() if isinstance(v, dict) for x in keys(v, f"{prefix}{k}.")}
 
-    assert keys(tomllib.loads(example.read_text())) == keys(to_dict(RunConfig()))
+    # Every option of either space: the walk engine's (the default) and Eq. 1's, each at its off value.
+    every = keys(to_dict(RunConfig())) | keys(to_dict(RunConfig(gait=PAPER_SPACE)))
+    assert keys(tomllib.loads(example.read_text())) == every
 
 
 def _refuse_walks(monkeypatch):

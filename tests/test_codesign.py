@@ -160,10 +160,11 @@ def test_config_codesign_bounds_and_errors():
 
 
 def test_without_codesign_nothing_changes():
-    identity = RunConfig().identity()
+    identity = RunConfig(gait=PAPER_SPACE).identity()
     assert "robot" not in identity and set(identity["gait"]) == {"clearance", "free_cycle", "stabilizer"}
     assert PAPER_SPACE.as_dict() == {"clearance": False, "free_cycle": False, "stabilizer": "none"}
-    assert RunConfig().problem().key()["space"] == PAPER_SPACE.as_dict()
+    assert RunConfig(gait=PAPER_SPACE).problem().key()["space"] == PAPER_SPACE.as_dict()
+    assert "robot" not in RunConfig().identity()  # the walk engine (the default) has no foot to co-design
     assert PAPER_SPACE.foot_params(DEFAULT_GAIT) is None and PAPER_SPACE.dim == 16
     on = RunConfig(gait=CODESIGN).identity()
     assert on["gait"]["codesign"] == "foot" and on["robot"]["foot"]["toe_length_m"] == list(FOOT_VARIABLES[1][2])
@@ -184,7 +185,7 @@ def test_the_codesign_prior_starts_at_the_short_foot_unless_told_the_papers():
     # The start is clipped into the bounds like any centre; without co-design there is no foot to start.
     held = load_config(overrides={"gait.codesign": "foot", "robot.foot.heel_ratio": [0.75, 0.8]})
     assert held.problem("search").prior_centre()[heel] == 0.75
-    assert np.array_equal(load_config().problem("search").prior_centre(), DEFAULT_GAIT)
+    assert np.array_equal(load_config(None, {"gait.family": "paper"}).problem("search").prior_centre(), DEFAULT_GAIT)
     with pytest.raises(InputError, match="robot.foot_start = 'long' is not one of paper, short"):
         load_config(overrides={"gait.codesign": "foot", "robot.foot_start": "long"})
 

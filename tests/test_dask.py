@@ -20,12 +20,12 @@ import gaitopt  # noqa: E402
 from gaitopt.errors import InputError  # noqa: E402
 from gaitopt.executors import SerialExecutor, make_executor  # noqa: E402
 from gaitopt.executors.dask import DaskExecutor, parse_scheduler  # noqa: E402
-from gaitopt.config import RunConfig  # noqa: E402
+from gaitopt.config import load_config  # noqa: E402
 from gaitopt.problem.problem import FunctionProblem  # noqa: E402
 from gaitopt.storage import RunDatabase, design_hash  # noqa: E402
 
 #: What `gaitopt optimize --objective paper` minimises: the paper's problem at the search setting.
-PROBLEM = RunConfig(objective="paper").problem("search")
+PROBLEM = load_config(None, {"objective": "paper"}).problem("search")
 #: `random` proposes one LHS block of 16 designs for a budget of 16.
 BUDGET = 16
 

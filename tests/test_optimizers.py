@@ -306,16 +306,17 @@ def test_a_given_prior_centre_is_the_first_design_as_given_and_the_default_one_a
     stays mapped (the map returns the sole-flat default gait to rounding), so stored runs replay."""
     from gaitopt.config import RunConfig
     from gaitopt.gait.functions import PARAMETER_NAMES
+    from gaitopt.gait.space import PAPER_SPACE
     from gaitopt.optimizers.initial import from_unit, prior_designs
 
-    default = RunConfig().problem("search")
+    default = RunConfig(gait=PAPER_SPACE).problem("search")
     centre = default.prior_centre()
     assert not default.prior_centre_is_given
     first = from_unit(default, prior_designs(default, 37, seed=0))[0]
     assert np.allclose(first, default.prior_designs(centre[None, :])[0], atol=1e-9)
     found = centre.copy()
     found[PARAMETER_NAMES.index("a4")] += 3.0  # an ankle pitch term: the sole-flat map would undo it
-    given = RunConfig(prior_centre=tuple(found)).problem("search")
+    given = RunConfig(gait=PAPER_SPACE, prior_centre=tuple(found)).problem("search")
     assert given.prior_centre_is_given
     assert not np.allclose(given.prior_designs(found[None, :])[0], found)
     designs = from_unit(given, prior_designs(given, 37, seed=0))

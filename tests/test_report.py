@@ -480,7 +480,8 @@ def robust_run(tmp_path_factory):
     steps in 4.8 s (it takes about 9): no evaluation meets the chance constraint."""
     root = tmp_path_factory.mktemp("robust")
     config = root / "robust.toml"
-    config.write_text("[robust]\nstages = [1, 2]\nholdout_top = 2\nholdout_draws = 2\n[walking]\nmin_steps = 30\n"
+    config.write_text("[gait]\nfamily = \"paper\"\n"
+                      "[robust]\nstages = [1, 2]\nholdout_top = 2\nholdout_draws = 2\n[walking]\nmin_steps = 30\n"
                       "[bounds]\n"
                       + "".join(f"{n} = [{v - 0.2:.3f}, {v + 0.2:.3f}]\n" for n, v in zip(PARAMETER_NAMES, DEFAULT_GAIT)))
     out = root / "run"

@@ -131,7 +131,7 @@ def test_widened_params_round_trip_and_cli_walk(tmp_path, run_cli):
     out = run_cli("walk", "--params", str(path), "--json")
     assert out.returncode == 0, out.stderr
     widened = json.loads(out.stdout.strip().splitlines()[-1])
-    paper = json.loads(run_cli("walk", "--json").stdout.strip().splitlines()[-1])
+    paper = json.loads(run_cli("walk", "--space", "paper", "--json").stdout.strip().splitlines()[-1])
     assert math.isclose(widened["forward_mm"], paper["forward_mm"], abs_tol=1e-9)
     # A widened file that lost its extras: one line naming the field.
     bad = tmp_path / "bad.json"
@@ -154,9 +154,17 @@ def test_config_gait_table_widens_the_problem(tmp_path):
     cfg.write_text('[gait]\nstabilizer = "pid"\n')
     with pytest.raises(InputError, match="gait.stabilizer = 'pid' is not one of none, gyro"):
         load_config(cfg)
-    cfg.write_text('[bounds]\ne3 = [-1, 1]\n')
+    cfg.write_text('[gait]\nfamily = "paper"\n[bounds]\ne3 = [-1, 1]\n')
     with pytest.raises(InputError, match="bounds.e3: the gait space paper \\(16\\) has no such variable"):
         load_config(cfg).problem()
+    cfg.write_text('[bounds]\ne3 = [-1, 1]\n')  # the default space, the walk engine's
+    with pytest.raises(InputError, match="bounds.e3: the gait space zmp walk engine \\(7\\) has no such variable"):
+        load_config(cfg).problem()
+    cfg.write_text('[gait]\nfree_cycle = true\n')  # an option only Eq. 1 has: Eq. 1's space
+    assert load_config(cfg).gait.family == "paper" and load_config(cfg).problem().dim == 17
+    cfg.write_text('[gait]\nfamily = "zmp"\nfree_cycle = true\n')
+    with pytest.raises(InputError, match="gait.free_cycle: the ZMP walk engine .* has no such option"):
+        load_config(cfg)
 
 
 def test_export_of_a_gyro_gait_names_its_gains(tmp_path, run_cli):

@@ -9,6 +9,7 @@ import pytest
 import gaitopt
 from gaitopt.config import RunConfig, load_config
 from gaitopt.gait import crouch_design
+from gaitopt.gait.space import PAPER_SPACE
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.problem.problem import (GaitProblem, RobustGaitProblem, WalkingConstraints, optimistic_objective,
                                      robust_score)
@@ -112,7 +113,7 @@ def test_optimistic_objective_bounds_the_final_score():
 @pytest.fixture(scope="module")
 def staged():
     """A robust problem with three stages on the flat foot (the search setting), walking not required."""
-    return replace(RunConfig(foot="flat").problem("search"), walking=None, stages=(1, 2, 4))
+    return replace(RunConfig(foot="flat", gait=PAPER_SPACE).problem("search"), walking=None, stages=(1, 2, 4))
 
 
 def test_staged_racing_counts_exactly_the_walks_it_ran(staged):

@@ -82,7 +82,7 @@ def test_missing_placo_is_a_one_line_error(monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "placo", None)  # import placo now raises ImportError
     assert main(["zmp"]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "placo" in err and "gaitopt[zmp]" in err
+    assert len(err.splitlines()) == 1 and "placo" in err and "pip install placo==" in err
 
 
 # --- the plan: needs placo ---------------------------------------------------------------------------

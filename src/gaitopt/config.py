@@ -18,7 +18,7 @@ from .errors import InputError, check_choice, check_number, read_user_toml
 from .gait.functions import PARAMETER_NAMES
 from .gait.space import (CLEARANCE_VARIABLES, CODESIGNS, CYCLE_VARIABLES, FAMILIES, GYRO_VARIABLES, PAPER_SPACE,
                          STABILIZERS, GaitSpace)
-from .zmp.space import VARIABLES as ZMP_VARIABLES, ZmpSpace
+from .zmp.space import VARIABLES as ZMP_VARIABLES, ZmpSpace, design_space
 from .optimizers.baselines import CmaesOptions, DeOptions, RandomOptions
 from .optimizers.minimize import METHODS
 from .optimizers.peers import NevergradOptions, OptunaGpOptions, OptunaTpeOptions
@@ -40,6 +40,13 @@ DEFAULT_BUDGET = 600
 #: cost per walk. implicitfast at 2 ms is 6x cheaper but ranks them worse (0.84, 2 of the top 5).
 SEARCH_SETTINGS = SimSettings(timestep_s=0.0025)
 MAX_BUDGET = 1_000_000
+#: The default design space: the ZMP walk engine's parameters, open loop (zmp.space), chosen by
+#: benchmarks/robust.py (BENCHMARKS.md, "Which design space holds"): in seeds 0-2 at the demo's
+#: budget its results held on 62-74 % of 50 new draws with walking required, Eq. 1's on 18-20 %.
+DEFAULT_SPACE = ZmpSpace()
+#: Options only Eq. 1's space has, each at its off value: a `[gait]` table without `family` that turns
+#: one on is Eq. 1's (as is a run of the paper's objective, defined on Eq. 1: `load_config`).
+EQ1_OPTIONS = (("clearance", False), ("free_cycle", False), ("codesign", "none"))
 
 
 @dataclass(frozen=True)
@@ -157,9 +164,10 @@ class RunConfig:
     #: Per-variable bounds overrides, in the variable's unit (deg; s for cycle_s and the gyro gains):
     #: name -> [low, high].
     bounds: dict = field(default_factory=dict)
-    #: What a design vector expresses (table `[gait]`, gait.space): the paper's 16 open-loop
-    #: coefficients by default; clearance terms, a free cycle and a gyro stabilizer widen it.
-    gait: GaitSpace = field(default_factory=lambda: PAPER_SPACE)
+    #: What a design vector expresses (table `[gait]`): the ZMP walk engine's parameters by default
+    #: (DEFAULT_SPACE, zmp.space); `family = "paper"` the paper's 16 open-loop coefficients (gait.space),
+    #: which clearance terms, a free cycle and a co-designed foot widen; the gyro stabilizer acts on both.
+    gait: GaitSpace | ZmpSpace = field(default_factory=lambda: DEFAULT_SPACE)
     #: The verify setting: the converged physics every reported gait is judged at (verify, report, export).
     simulation: SimSettings = field(default_factory=SimSettings)
     #: The search setting: the physics candidates are walked at during optimization (see docs/fidelity.md).
@@ -359,15 +367,29 @@ def _check_number(path: str, value, kind: type):
     return check_number(f"config: {path}", value, low, high, integer=kind is int)
 
 
+def _gait_table(value: dict, default):
+    """The `[gait]` table as its space: `family` picks Eq. 1's (GaitSpace) or the walk engine's (ZmpSpace);
+    without it, a table that turns on one of Eq. 1's own options (EQ1_OPTIONS) is Eq. 1's, any other
+    the default's family."""
+    value = dict(value)
+    family = value.get("family")
+    if family is None:
+        asks_eq1 = any(key in value and value[key] != off for key, off in EQ1_OPTIONS)
+        family = "paper" if asks_eq1 else default.family
+        value["family"] = family
+    check_choice("config: gait.family", family, FAMILIES)
+    if family == "paper":
+        return _build(GaitSpace, value, "gait", default if isinstance(default, GaitSpace) else PAPER_SPACE)
+    for key, off in EQ1_OPTIONS:
+        if key in value and value.pop(key) != off:
+            raise InputError(f"config: gait.{key}: the ZMP walk engine (family = 'zmp') has no such option; "
+                             f"leave it at {off!r}, or set family = 'paper' for Eq. 1's space")
+    return _build(ZmpSpace, value, "gait", default if isinstance(default, ZmpSpace) else ZmpSpace())
+
+
 def _coerce(path: str, value, default):
-    if path == "gait" and isinstance(value, dict) and value.get("family", default.family) == "zmp":
-        base = default if isinstance(default, ZmpSpace) else ZmpSpace()  # the walk engine's table
-        value = dict(value)
-        for key, off in (("clearance", False), ("free_cycle", False), ("codesign", "none")):  # Eq. 1's options
-            if key in value and value.pop(key) != off:
-                raise InputError(f"config: gait.{key}: the ZMP walk engine (family = 'zmp') has no such option; "
-                                 f"leave it at {off!r}")
-        return _build(ZmpSpace, value, path, base)
+    if path == "gait" and isinstance(value, dict):
+        return _gait_table(value, default)
     if dataclasses.is_dataclass(default):
         if not isinstance(value, dict):
             raise InputError(f"config: [{path}] must be a table, not {type(value).__name__}")
@@ -431,7 +453,8 @@ def design_bounds(space, overrides: dict) -> np.ndarray:
     b = np.vstack([DEFAULT_BOUNDS[: space.n_coefficients], space.extra_bounds()])
     for name, (lo, hi) in overrides.items():
         if name not in space.names:
-            raise InputError(f"config: bounds.{name}: the gait space {space.describe()} has no such variable")
+            hint = " (Eq. 1's variables: set [gait] family = 'paper')" if space.family != "paper" else ""
+            raise InputError(f"config: bounds.{name}: the gait space {space.describe()} has no such variable{hint}")
         b[space.names.index(name)] = (lo, hi)
     return b
 
@@ -473,6 +496,11 @@ def load_config(path: str | Path | None = None, overrides: dict | None = None) -
         for part in parents:
             target = target.setdefault(part, {})
         target[leaf] = value
+    gait = data.get("gait")
+    if data.get("objective") == "paper" and not (isinstance(gait, dict) and "family" in gait):
+        data.setdefault("gait", {})
+        if isinstance(data["gait"], dict):
+            data["gait"]["family"] = "paper"  # the paper's objective is defined on its own gait functions
     return _build(RunConfig, data)
 
 
@@ -500,6 +528,8 @@ def _current_layout(data: dict) -> dict:
 def stored_config(config: dict | None) -> RunConfig:
     """The RunConfig of a stored run config, keys that this version no longer has left out."""
     data = _current_layout(config or {})
+    # A stored space names its family; one stored before the walk engine was the default is Eq. 1's.
+    data["gait"] = {"family": "paper", **(data.get("gait") or {})}
 
     def known(cls, values: dict) -> dict:
         fields = {f.name: f for f in dataclasses.fields(cls)}
@@ -508,6 +538,8 @@ def stored_config(config: dict | None) -> RunConfig:
             if k not in fields:
                 continue
             default = getattr(cls(), k)
+            if cls is RunConfig and k == "gait":
+                default = design_space({"family": v.get("family")})
             out[k] = known(type(default), v) if dataclasses.is_dataclass(default) and isinstance(v, dict) else v
         return out
 

@@ -45,18 +45,20 @@ def register(sub) -> None:
     p.add_argument("--prior-from", metavar="PARAMS.json", default=None,
                    help="draw the prior designs around this gait (a params file, e.g. gaitopt zmp's zmp_fit.json), "
                         "clipped into the bounds")
-    add_space_argument(p, "the design space: paper (default), Eq. 1's 16 coefficients (deg); zmp, the ZMP walk "
-                          "engine's 7 parameters (step length, cycle, CoM height, foot lift, ZMP margin, double "
-                          "support, trunk pitch), each design planned by placo and walked")
+    add_space_argument(p, "the design space: zmp (default), the ZMP walk engine's 7 parameters (step length, "
+                          "cycle, CoM height, foot lift, ZMP margin, double support, trunk pitch), each design "
+                          "planned by placo and walked; paper, Eq. 1's 16 coefficients (deg), the default with "
+                          "--objective paper, --clearance, --free-cycle or --codesign")
     p.add_argument("--clearance", action="store_true", default=None,
-                   help="widen the design: knee and ankle sin(2wt) terms e3, e4 (deg)")
+                   help="widen Eq. 1's design (--space paper): knee and ankle sin(2wt) terms e3, e4 (deg)")
     p.add_argument("--free-cycle", action="store_true", default=None,
-                   help="widen the design: the gait cycle cycle_s as a design variable (s)")
+                   help="widen Eq. 1's design (--space paper): the gait cycle cycle_s as a design variable (s)")
     p.add_argument("--stabilizer", choices=STABILIZERS, default=None,
                    help="gyro: torso pitch/roll rate fed back to hips and ankles, four gains as design variables")
     p.add_argument("--codesign", choices=CODESIGNS, default=None,
                    help="foot: the toed foot's big-toe width ratio, toe length, heel ratio, ankle position and "
-                        "toe-spring scale as design variables beside the gait (bounds: [robot.foot])")
+                        "toe-spring scale as design variables beside Eq. 1's gait (--space paper; bounds: "
+                        "[robot.foot])")
     p.add_argument("--foot-start", choices=tuple(FOOT_STARTS), default=None,
                    help="where a co-design's prior designs start the foot: short (default), the paper's foot with "
                         "heel ratio 0.72, 100 mm long; paper, the paper's 123 mm foot")

@@ -89,7 +89,8 @@ def add_gait_arguments(p, run_dir_optional: bool = True) -> None:
                    help="simulate under this file's [simulation] settings")
     p.add_argument("--servo", metavar="SERVO.toml", default=None, help="servo model from `gaitopt sysid`")
     add_space_argument(p, "the design space of the default gait, when no RUN_DIR, --params or --frames names one: "
-                          "zmp walks the ZMP walk engine's default walk (a params file or run says its own space)")
+                          "zmp (default) walks the ZMP walk engine's default walk, paper Eq. 1's default gait "
+                          "(a params file or run says its own space)")
 
 
 def add_space_argument(p, help_text: str) -> None:
@@ -174,12 +175,12 @@ def load_gait(args, allow_default: bool = True):
     elif params:
         x, data = load_params(params)
         source = f"design in {params}"
-    elif allow_default and getattr(args, "space", None) == "zmp":
+    elif allow_default and (getattr(args, "space", None) or config.gait.family) == "zmp":
         from ..zmp.space import ZmpSpace
 
         x, data, source = ZmpSpace().default_design(), {"space": ZmpSpace().as_dict()}, "ZMP walk engine's default walk"
     elif allow_default:
-        x, data, source = DEFAULT_GAIT.copy(), {}, "default gait"
+        x, data, source = DEFAULT_GAIT.copy(), {}, "Eq. 1's default gait"
     else:
         raise InputError("source: give RUN_DIR, --params FILE or --frames FILE")
     changes = {}

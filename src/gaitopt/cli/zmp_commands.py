@@ -7,7 +7,7 @@
     gaitopt walk --frames out/zmp/zmp_walk.json   # the walk itself is a gait source too (gait.frames):
     gaitopt verify --frames out/zmp/zmp_walk.json #   walk, verify, report, video and export take --frames
 
-Needs the optional extra `zmp` (placo); without it the command ends with one line saying so.
+Needs placo (a dependency); without it the command ends with one line saying so.
 """
 
 from __future__ import annotations

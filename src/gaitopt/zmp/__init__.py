@@ -7,7 +7,9 @@
 - `fit.py`: least-squares projection of a walk's hip roll and hip / knee / ankle pitch onto the
   paper's Eq. 1 (its 16 coefficients of Eq. 10), exact for a pure Eq. 1 signal.
 
-placo is an optional extra (`pip install 'gaitopt[zmp]'`); `fit.py` and `commands.py` need only numpy,
+- `space.py`: the walk engine's parameters as a design space, the package's default (config.DEFAULT_SPACE).
+
+placo is a dependency, imported only where a walk is planned; `fit.py` and `commands.py` need only numpy,
 and everything that needs placo calls `require_placo()`, which raises a one-line error without it.
 """
 

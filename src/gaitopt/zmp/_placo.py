@@ -1,4 +1,5 @@
-"""The optional dependency placo: its pinned version, and a one-line error when it is missing."""
+"""The dependency placo (imported only where a walk is planned): its pinned version, and a one-line error
+when it is missing."""
 
 from __future__ import annotations
 
@@ -13,6 +14,6 @@ def require_placo():
     try:
         import placo
     except ImportError:
-        raise InputError("placo: not installed; the ZMP walk needs the optional extra: "
-                         f"pip install 'gaitopt[zmp]' (placo=={PLACO_VERSION})") from None
+        raise InputError("placo: not installed; the ZMP walk engine (the default design space) needs it: "
+                         f"pip install placo=={PLACO_VERSION}") from None
     return placo
