@@ -25,12 +25,13 @@ from pathlib import Path
 
 from _runs import optimize_and_verify
 
+#: Eq. 1's space and its widenings, each named as Eq. 1's (the walk engine is the package default now).
 SPACES = {
-    "paper": {},
-    "clearance": {"gait.clearance": True},
-    "cycle": {"gait.free_cycle": True},
-    "gyro": {"gait.stabilizer": "gyro"},
-    "all": {"gait.clearance": True, "gait.free_cycle": True,
+    "paper": {"gait.family": "paper"},
+    "clearance": {"gait.family": "paper", "gait.clearance": True},
+    "cycle": {"gait.family": "paper", "gait.free_cycle": True},
+    "gyro": {"gait.family": "paper", "gait.stabilizer": "gyro"},
+    "all": {"gait.family": "paper", "gait.clearance": True, "gait.free_cycle": True,
             "gait.stabilizer": "gyro"},
 }
 

@@ -24,6 +24,7 @@ import time
 import numpy as np
 
 from gaitopt.config import RunConfig
+from gaitopt.gait.space import PAPER_SPACE
 from gaitopt.optimizers.initial import to_unit
 from gaitopt.optimizers.sao import LOCAL_CHOICES, SaoOptions, _responses, propose_batch
 from gaitopt.optimizers.surrogate import MLPEnsemble
@@ -58,7 +59,7 @@ def main() -> None:
     parser.add_argument("--at", type=int, default=300, help="evaluations the ensemble is fitted on (default 300)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    problem = dataclasses.replace(RunConfig(), objective="paper").problem("search")
+    problem = dataclasses.replace(RunConfig(gait=PAPER_SPACE), objective="paper").problem("search")
     results = {}
     for path in args.databases:
         with RunDatabase(path, readonly=True) as store:

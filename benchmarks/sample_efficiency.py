@@ -59,6 +59,7 @@ from gaitopt.cli.common import with_prior_from
 from gaitopt.config import DEFAULT_BUDGET, RunConfig, to_dict, without_later_defaults
 from gaitopt.errors import InputError
 from gaitopt.executors import make_executor
+from gaitopt.gait.space import PAPER_SPACE
 from gaitopt.optimizers.minimize import METHODS, minimize
 from gaitopt.problem import ranking
 from gaitopt.problem.problem import GaitProblem
@@ -147,7 +148,7 @@ def make_problems(objective: str, foot: str, integrator: str | None = None,
     the search setting, or the integrator and time step given) and the one each final gait is judged by
     (at the verify setting). `prior_from`: a params file the prior designs are drawn around, as
     `gaitopt optimize --prior-from` takes it."""
-    config = RunConfig()
+    config = RunConfig(gait=PAPER_SPACE)  # Eq. 1's space, as every stored run of this benchmark
     changes = {k: v for k, v in (("integrator", integrator), ("timestep_s", timestep_s)) if v is not None}
     config = dataclasses.replace(config, objective=objective, foot=foot,
                                  search=dataclasses.replace(config.search, **changes))

@@ -30,6 +30,7 @@ import numpy as np
 from scipy.stats import spearmanr
 
 from gaitopt.config import RunConfig
+from gaitopt.gait.space import PAPER_SPACE
 from gaitopt.optimizers.initial import initial_size, to_unit
 from gaitopt.optimizers.sao import SaoOptions, _responses, _SurrogateObjective, propose_batch
 from gaitopt.optimizers.surrogate import MLPEnsemble, SurrogateOptions
@@ -99,7 +100,7 @@ def main() -> None:
     unknown = [s for s in names if s not in SETTINGS]
     if unknown:
         parser.error(f"settings: {unknown} not in {list(SETTINGS)}")
-    problem = dataclasses.replace(RunConfig(), objective=args.objective).problem("search")
+    problem = dataclasses.replace(RunConfig(gait=PAPER_SPACE), objective=args.objective).problem("search")
     results = {}
     for path in args.databases:
         with RunDatabase(path, readonly=True) as store:

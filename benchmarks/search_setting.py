@@ -32,6 +32,7 @@ from scipy.stats import spearmanr
 
 import gaitopt
 from gaitopt.config import RunConfig
+from gaitopt.gait.space import PAPER_SPACE
 from gaitopt.executors import make_executor
 from gaitopt.problem import ranking
 from gaitopt.problem.defaults import DEFAULT_GAIT
@@ -59,7 +60,7 @@ def candidates(run: Path | None, out: Path, budget: int, workers) -> list[np.nda
     """The designs of a run (made here when no --run is given), best first by ranking.rank_key."""
     if run is None:
         run = out / "candidates"
-        config = RunConfig(search=CANDIDATES["implicitfast 2 ms"])
+        config = RunConfig(gait=PAPER_SPACE, search=CANDIDATES["implicitfast 2 ms"])
         problem = replace(config.problem("search"), stages=(1, 4))
         run.mkdir(parents=True, exist_ok=True)
         store = RunDatabase.in_directory(run)
@@ -83,7 +84,7 @@ def pick(designs: list[np.ndarray], top: int, others: int, seed: int = 0) -> lis
 
 def scores(settings: SimSettings, designs, n_draws: int, workers: int) -> dict:
     """Robust F of each design under `settings`: the nominal walk and n_draws common draws."""
-    problem = replace(RunConfig().problem(), settings=settings)
+    problem = replace(RunConfig(gait=PAPER_SPACE).problem(), settings=settings)
     sim = problem.simulator()
     draws = [None] + draw_perturbations(n_draws, sim.model.nbody, sim.model.nu, 777)
     sim.walk(DEFAULT_GAIT)  # warm up before timing

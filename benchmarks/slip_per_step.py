@@ -224,7 +224,7 @@ def record(problem, metrics: dict) -> dict:
 def measure(args) -> None:
     out = Path(args.out)
     data = json.loads(out.read_text()) if out.exists() else {}
-    problem = load_config(None, {}).problem("verify").single_walk()
+    problem = load_config(None, {"gait.family": "paper"}).problem("verify").single_walk()
     sim = problem.simulator()
     data.setdefault("date", "2026-12-23")
     data["settings"] = problem.describe()

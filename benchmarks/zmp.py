@@ -28,6 +28,7 @@ from dataclasses import replace
 import numpy as np
 
 from gaitopt.config import RunConfig
+from gaitopt.gait.space import PAPER_SPACE
 from gaitopt.gait.params_io import load_params
 from gaitopt.problem.problem import GaitProblem
 from gaitopt.problem.defaults import DEFAULT_GAIT
@@ -53,7 +54,7 @@ def _design_walker(x):
 
 
 #: The paper's problem, and the default problem's per-walk constraints (walking required), to score each walk.
-PAPER, WALKING = GaitProblem(), RunConfig().problem().single_walk()
+PAPER, WALKING = GaitProblem(), RunConfig(gait=PAPER_SPACE).problem().single_walk()
 
 
 def _row(label: str, walker, effort: str, sims: dict, perturbations, zmp: bool) -> dict:

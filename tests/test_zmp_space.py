@@ -74,12 +74,15 @@ def test_design_noise_moves_a_walk_engine_design_as_it_moves_the_trig_gaits(prob
 
 
 def test_optimize_searches_the_engine_and_its_result_walks_as_stored(tmp_path, capsys):
-    """`optimize --space zmp` stores designs of the engine; best.json carries the space, and `walk` of it walks
-    the stored nominal walk (verify setting) to the bit."""
+    """`optimize` (the walk engine is its default space) stores designs of the engine; best.json carries the
+    space, `walk` of it walks the stored nominal walk (verify setting) to the bit, and the report names the
+    engine's parameters in their units, not Eq. 10's coefficients."""
+    from gaitopt.report.html import write_report
+
     config = tmp_path / "tiny.toml"
     config.write_text("[robust]\nstages = [1, 2]\nholdout_top = 1\nholdout_draws = 1\n")
     out = tmp_path / "run"
-    assert main(["optimize", "--space", "zmp", "--method", "random", "--budget", "3", "--workers", "serial",
+    assert main(["optimize", "--method", "random", "--budget", "3", "--workers", "serial",
                  "--config", str(config), "--out", str(out), "--no-report", "--no-verify", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     best = json.loads((out / "best.json").read_text())
@@ -90,6 +93,22 @@ def test_optimize_searches_the_engine_and_its_result_walks_as_stored(tmp_path, c
     assert main(["walk", "--space", "zmp", "--params", str(out / "best.json")]) == 0  # the file's own space
     assert main(["walk", "--space", "paper", "--params", str(out / "best.json")]) == 2
     assert "space:" in capsys.readouterr().err
+    # To the robot: the result exports as KRS frames (the planned walk, sampled as the simulator commands it)
+    # and plays in a dry run, every frame inside the joint limits and the servos' speed.
+    frames = tmp_path / "walk.csv"
+    assert main(["export", str(out), "-o", str(frames)]) == 0
+    capsys.readouterr()
+    assert main(["play", "--dry-run", str(frames)]) == 0
+    played = capsys.readouterr().out
+    rows = [line.split(",") for line in frames.read_text().splitlines()[1:]]
+    n_frames = len({r[0] for r in rows})
+    assert played.startswith(f"dry run: {n_frames} frames of 17 servos") and n_frames == 241  # 4.8 s every 20 ms
+    knee = [float(r[6]) for r in rows if r[2] == "left_knee_pitch"]
+    assert max(knee) - min(knee) > 10.0  # the planned walk's knee, not a held pose
+    page = write_report(out, video=False).read_text()
+    assert "Design vector: the walk engine's parameters" in page and "Design vector (Eq. 10)" not in page
+    for name, value in zip(ZmpSpace().names, best["x"]):
+        assert f"<td class=l>{name}</td><td>{value:.4f}</td>" in page
 
 
 def test_the_gyro_stabilizes_the_walk_engine_as_it_does_eq1():

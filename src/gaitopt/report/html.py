@@ -80,7 +80,8 @@ CAPTIONS = {
                       "walks under gaitopt verify's perturbations at the verify setting.",
     "fig_cop": "Centre of pressure (sum of normal force times contact point over the sum of normal forces, from "
                "MuJoCo's contacts), which is the ZMP on flat ground, against the support polygon of the feet on "
-               "the floor. The paper avoids ZMP design; this is what its kind of gait does to the ZMP.",
+               "the floor. The paper's gaits (Eq. 1) are not designed by the ZMP; a walk engine's are planned "
+               "on a model of it (LIPM), and this is where the ZMP went in the simulated walk.",
 }
 
 #: The page's style sheet (assets/report.css).
@@ -189,20 +190,30 @@ def _runs_table(runset, root: Path) -> str:
     return "".join(out)
 
 
+def _design_heading(space) -> str:
+    """The design table's heading: Eq. 10's coefficients in deg, or the walk engine's parameters."""
+    return "Design vector (Eq. 10), deg" if space.n_coefficients else "Design vector: the walk engine's parameters"
+
+
 def _design_table(x: np.ndarray, bounds: np.ndarray, space) -> str:
-    out = ["<table id=\"design\"><tr><th class=l>gait function (Eq. 1)</th>"
-           + "".join(f"<th>{c}</th>" for c in "abcd") + "</tr>"]
-    for i, name in enumerate(_FUNCTIONS):
-        cells = []
-        for j in range(4):
-            k = 4 * i + j
-            cells.append(f"<td>{x[k]:.3f}<br><small>[{bounds[k, 0]:g}, {bounds[k, 1]:g}]</small></td>")
-        out.append(f"<tr><td class=l>{i + 1}: {_e(name)}</td>{''.join(cells)}</tr>")
-    out.append("</table>")
-    if not space.is_paper:  # the widened space's extras (gait.space), each in its unit
-        out.append("<table id=\"design-extra\"><tr><th class=l>variable</th><th>value</th><th>bounds</th>"
-                   "<th class=l>unit</th></tr>")
-        for k in range(16, space.dim):
+    """Eq. 1's coefficients (a paper space's first `n_coefficients`) as the paper's table, then every other
+    variable (a widened space's extras, or all of the walk engine's) with its bounds and unit."""
+    out = []
+    n = space.n_coefficients
+    if n:
+        out.append("<table id=\"design\"><tr><th class=l>gait function (Eq. 1)</th>"
+                   + "".join(f"<th>{c}</th>" for c in "abcd") + "</tr>")
+        for i, name in enumerate(_FUNCTIONS):
+            cells = []
+            for j in range(4):
+                k = 4 * i + j
+                cells.append(f"<td>{x[k]:.3f}<br><small>[{bounds[k, 0]:g}, {bounds[k, 1]:g}]</small></td>")
+            out.append(f"<tr><td class=l>{i + 1}: {_e(name)}</td>{''.join(cells)}</tr>")
+        out.append("</table>")
+    if space.dim > n:  # each variable in its unit (gait.space's extras, zmp.space's parameters)
+        out.append(f"<table id=\"{'design-extra' if n else 'design'}\"><tr><th class=l>variable</th><th>value</th>"
+                   "<th>bounds</th><th class=l>unit</th></tr>")
+        for k in range(n, space.dim):
             out.append(f"<tr><td class=l>{_e(space.names[k])}</td><td>{x[k]:.4f}</td>"
                        f"<td>[{bounds[k, 0]:g}, {bounds[k, 1]:g}]</td><td class=l>{space.units[k]}</td></tr>")
         out.append("</table>")
@@ -415,13 +426,18 @@ def _page(root, runset, run, row, rec, metrics, figure_paths, video_info, replay
 
     parts.append(_figures_html(figure_paths))
 
-    parts.append("<h2>Design vector (Eq. 10), deg</h2>")
     space = stored_config(cfg).gait
     x = np.asarray(row.x, dtype=float)
+    parts.append(f"<h2>{_design_heading(space)}</h2>")
     parts.append(_design_table(x, _bounds(cfg, space), space))
-    sine2 = " + e sin(2wt) (knee and ankle)" if space.clearance else ""
-    parts.append(f"<p class=sub>Each gait function is a + b cos(wt) + c sin(wt) + d cos(2wt){sine2}, "
-                 f"w = 2 pi / {space.cycle_s(x):.3g} s; gait space {_e(space.describe())}; "
+    if space.n_coefficients:
+        sine2 = " + e sin(2wt) (knee and ankle)" if space.clearance else ""
+        how = (f"Each gait function is a + b cos(wt) + c sin(wt) + d cos(2wt){sine2}, "
+               f"w = 2 pi / {space.cycle_s(x):.3g} s")
+    else:
+        how = ("The walk engine's parameters: placo plans the walk (footsteps, LIPM pattern, whole-body IK) and "
+               "its joint frames are walked")
+    parts.append(f"<p class=sub>{how}; gait space {_e(space.describe())}; "
                  "bounds of the search in brackets. x = " + _e(" ".join(f"{v:.4f}" for v in row.x)) + "</p>")
     parts.append(_foot_paragraph(space, x))
 
@@ -531,7 +547,7 @@ def write_gait_report(problem, x, source: str, out_dir: str | Path, verify_json:
              ("before and after the frames", "cubic step from and back to the home pose (gait.frames)")],
             "frames"))
     else:
-        parts.append("<h2>Design vector (Eq. 10), deg</h2>" + _design_table(x, problem.bounds, space))
+        parts.append(f"<h2>{_design_heading(space)}</h2>" + _design_table(x, problem.bounds, space))
     parts.append("<h2>Settings</h2>" + _kv_table(sorted(asdict(problem.settings).items()), "settings-sim"))
     timings["whole report, s"] = time.perf_counter() - started
     parts.append("<h2>Timings</h2>" + _kv_table([("this walk, MuJoCo rollout, s", _num(rec.wall_s, 3))]

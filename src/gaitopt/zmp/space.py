@@ -74,7 +74,7 @@ class ZmpSpace:
     #: Design noise is added to the commands (gait.functions.design_error), not to coefficients.
     design_noise_on = "commands"
     #: What `GaitProblem.describe` calls it.
-    label = "walk engine"
+    label = "gait space"
     is_paper = False
 
     def __post_init__(self):
