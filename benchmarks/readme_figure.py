@@ -1,9 +1,12 @@
-"""The README's picture: a frame of the default gait's walk beside the robustness front.
+"""The README's picture: a frame of the default's seed-0 gait beside where each searched space's results hold.
 
-Walks `DEFAULT_GAIT` once on the toed robot at the verify setting, renders one frame of it with
-the video's renderer (`gaitopt.report._render.render_frames`, the camera the video uses), and puts
-it beside `docs/fronts-walking.png` (the robust default's fronts, BENCHMARKS.md) in one matplotlib
-figure, written as PNG. Rendering needs an OpenGL context:
+Left: the design that `benchmarks/robust.py --configs zmp --seeds 0` found (the default configuration,
+so `make demo`'s gait on that host), walked once on the toed robot at the verify setting and rendered
+with the video's renderer (`gaitopt.report._render.render_frames`, the camera the video uses).
+Right: every run of `benchmarks/results/bench-spaces-rows.json` (BENCHMARKS.md, "Which design space
+holds"), its verified median Z_f against the share of 50 new draws on which it holds with walking
+required, one marker per config, and issue 37's targets (95 %, 200 mm) dashed. Rendering needs an
+OpenGL context:
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/readme_figure.py [-o docs/gaitopt.png] [--time 1.5]
 """
@@ -11,6 +14,7 @@ figure, written as PNG. Rendering needs an OpenGL context:
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 from pathlib import Path
@@ -18,21 +22,29 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.image as mpimg  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 
-from gaitopt.problem.defaults import DEFAULT_GAIT  # noqa: E402
+from gaitopt.config import RunConfig  # noqa: E402
 from gaitopt.report._render import DEFAULT_VIEW, VIEWS, Motion, render_frames  # noqa: E402
 from gaitopt.robot.model import robot_params, scene_xml  # noqa: E402
 from gaitopt.simulation.metrics import walk_metrics  # noqa: E402
-from gaitopt.simulation.rollout import WalkSimulator  # noqa: E402
 
-DOCS = Path(__file__).resolve().parent.parent / "docs"
+ROOT = Path(__file__).resolve().parent.parent
+ROWS = ROOT / "benchmarks" / "results" / "bench-spaces-rows.json"
+#: How each config of the comparison is drawn: label, marker, colour.
+STYLE = {
+    "zmp": ("walk engine, searched (the default)", "o", "tab:blue"),
+    "zmp-chance95": ("walk engine, chance 0.95", "s", "tab:cyan"),
+    "zmp-default": ("placo's default walk, unsearched", "*", "tab:green"),
+    "walking": ("Eq. 1's 16 coefficients, searched", "^", "tab:red"),
+}
+#: Issue 37's targets for the default: held on 95 % of new draws, a median perturbed Z_f of 200 mm.
+TARGET_RATE, TARGET_MM = 0.95, 200.0
 
 
-def walk_frame(t_s: float, width: int, height: int, view: str):
-    """One rendered frame (height, width, 3) of the default gait's walk at time t_s, and its metrics."""
-    traj = WalkSimulator("toed").walk(DEFAULT_GAIT)
+def walk_frame(x, t_s: float, width: int, height: int, view: str):
+    """One rendered frame (height, width, 3) of design x of the default space at time t_s, and its metrics."""
+    traj = RunConfig().problem("verify").simulator().walk(x)
     motion = Motion.of(traj)
     if not 0 < t_s < motion.duration_s:
         raise SystemExit(f"--time {t_s}: the frame must lie inside the walk (0-{motion.duration_s:.1f} s)")
@@ -44,28 +56,43 @@ def walk_frame(t_s: float, width: int, height: int, view: str):
     return frames[n], walk_metrics(traj)
 
 
+def holds_axes(ax, rows: dict) -> None:
+    """Each run's verified median Z_f against its verified feasible rate, by config, with the targets."""
+    for config, (label, marker, colour) in STYLE.items():
+        runs = [r for r in rows.values() if r["config"] == config]
+        if runs:
+            ax.scatter([r["verified_forward_median_mm"] for r in runs], [100 * r["verified_feasible_rate"] for r in runs],
+                       marker=marker, s=70 if marker != "*" else 160, color=colour, label=f"{label} ({len(runs)})")
+    ax.axhline(100 * TARGET_RATE, ls="--", color="0.5", lw=1)
+    ax.axvline(TARGET_MM, ls="--", color="0.5", lw=1)
+    ax.set_xlabel("median Z_f under 50 new perturbations, mm")
+    ax.set_ylabel("held with walking required, % of the 50")
+    ax.set_ylim(0, 100)
+    ax.set_xlim(0, 260)
+    ax.legend(fontsize=8, loc="upper left")
+    ax.grid(alpha=0.3)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("-o", "--out", default=str(DOCS / "gaitopt.png"), help="PNG to write")
-    parser.add_argument("--front", default=str(DOCS / "fronts-walking.png"), help="the fronts figure to put beside it")
+    parser.add_argument("-o", "--out", default=str(ROOT / "docs" / "gaitopt.png"), help="PNG to write")
+    parser.add_argument("--rows", default=str(ROWS), help="robust.py's rows (the comparison of the spaces)")
     parser.add_argument("--time", type=float, default=1.5, help="walk time of the frame, s")
     parser.add_argument("--view", default=DEFAULT_VIEW, choices=tuple(VIEWS), help="the video's camera preset")
     parser.add_argument("--dpi", type=int, default=110)
     args = parser.parse_args()
     if not os.environ.get("MUJOCO_GL"):
         parser.error("set MUJOCO_GL (egl, or osmesa) before running: the frame is rendered offscreen")
-
-    frame, metrics = walk_frame(args.time, 480, 480, args.view)
-    front = mpimg.imread(args.front)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12.0, 4.6), dpi=args.dpi,
-                                      gridspec_kw={"width_ratios": [1.0, front.shape[1] / front.shape[0]]})
+    rows = json.loads(Path(args.rows).read_text())
+    seed0 = next(r for r in rows.values() if r["config"] == "zmp" and r["seed"] == 0)
+    frame, metrics = walk_frame(seed0["x"], args.time, 480, 480, args.view)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11.0, 4.6), dpi=args.dpi, gridspec_kw={"width_ratios": [1.0, 1.3]})
     left.imshow(frame)
-    left.set_title(f"the default gait at t = {args.time:.1f} s (Z_f {metrics['forward_mm']:.1f} mm in 4.8 s)",
+    left.set_axis_off()
+    left.set_title(f"the default's seed-0 gait at t = {args.time:.1f} s (Z_f {metrics['forward_mm']:.1f} mm in 4.8 s)",
                    fontsize=10)
-    right.imshow(front)
-    right.set_title("the robust default, sao, 600 walks, seeds 0-4 (2026-12-16, BENCHMARKS.md)", fontsize=10)
-    for ax in (left, right):
-        ax.set_axis_off()
+    holds_axes(right, rows)
+    right.set_title("sao, 600 walks a run, toed foot (BENCHMARKS.md); dashed: the targets", fontsize=10)
     fig.tight_layout()
     fig.savefig(args.out, dpi=args.dpi)
     print(f"{args.out}: {Path(args.out).stat().st_size / 1024:.0f} KB; frame at {args.time} s,"
