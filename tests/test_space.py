@@ -222,3 +222,22 @@ def test_verify_of_a_gyro_gait_names_its_space_and_scores_the_gyro_offset(gyro_r
     x, data = load_params(gyro_run / "best.json")
     v = verify_design(GaitProblem(space=gait_space_of(data)), x, draws=1)
     assert "gyro" in v["by_factor"] and "gyro (20)" in v["settings"]
+
+
+def test_a_run_stored_before_the_walk_engine_was_the_default_reads_as_eq1s():
+    """Stored configs without `gait.family` were all Eq. 1's: they read back as Eq. 1's space (whatever the
+    default is now), keep their identity, and differ from a run of today's default in `gait` alone."""
+    from gaitopt.config import RunConfig, stored_config, to_dict
+    from gaitopt.gait.space import PAPER_SPACE
+    from gaitopt.zmp.space import ZmpSpace
+
+    old = to_dict(RunConfig(gait=GaitSpace(clearance=True)))
+    del old["gait"]["family"]  # as stored before the field existed
+    back = stored_config(old)
+    assert back.gait == GaitSpace(clearance=True) and back.identity() == RunConfig(gait=GaitSpace(clearance=True)).identity()
+    plain = to_dict(RunConfig(gait=PAPER_SPACE))
+    del plain["gait"]["family"]
+    assert stored_config(plain).gait == PAPER_SPACE
+    assert stored_config(to_dict(RunConfig())).gait == ZmpSpace() == RunConfig().gait
+    now, then = RunConfig().identity(), stored_config(plain).identity()
+    assert {k for k in set(now) | set(then) if now.get(k) != then.get(k)} == {"gait"}
