@@ -248,3 +248,20 @@ def test_unwritable_output_path_is_one_line_exit_2_before_any_walk(tmp_path, arg
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"gaitopt: error: {field}: ") and "Traceback" not in out.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["FILE"]  # nothing written, the probe removed
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly():
+    """`gaitopt model | head`: stdout's reader is gone before the command writes; the command stops with
+    128 + SIGPIPE and no traceback (it printed a BrokenPipeError traceback before)."""
+    import os
+    import subprocess
+    import sys
+
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader is gone before the first byte: every write fails
+    try:
+        out = subprocess.run([sys.executable, "-m", "gaitopt.cli.main", "model"], stdout=write_end,
+                             stderr=subprocess.PIPE, text=True, timeout=300)
+    finally:
+        os.close(write_end)
+    assert out.returncode == 141 and "Traceback" not in out.stderr and out.stderr == ""

@@ -9,6 +9,7 @@ runs (common.check_output_path), so a path it cannot write is refused before any
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from ..errors import InputError
@@ -130,7 +131,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         check_outputs(args)  # every path the command writes, before it simulates or renders anything
-        return int(args.func(args) or 0)
+        rc = int(args.func(args) or 0)
+        sys.stdout.flush()  # here, not at exit, so that a reader gone away is caught below
+        return rc
+    except BrokenPipeError:  # whoever read stdout went away (`gaitopt model | head`): stop without a word
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # the exit's own flush has nowhere to fail
+        return 141  # 128 + SIGPIPE, as a shell reports a command that a closed pipe stopped
     except InputError as exc:
         print(f"gaitopt: error: {exc}", file=sys.stderr)
         return 2
