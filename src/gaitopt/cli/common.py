@@ -81,7 +81,8 @@ def add_gait_arguments(p, run_dir_optional: bool = True) -> None:
     """RUN_DIR, --params, --foot and --config: where a gait and its physics come from."""
     p.add_argument("run_dir", nargs="?" if run_dir_optional else None, metavar="RUN_DIR",
                    help="the best design of this run (directory)")
-    p.add_argument("--params", metavar="FILE", help="JSON or TOML params file: key x, the design in its space (key space; none: Eq. 1, 16 numbers, deg)")
+    p.add_argument("--params", metavar="FILE",
+                   help="JSON or TOML params file: key x, the design in its space (key space; none: Eq. 1, 16 numbers, deg)")
     add_frames_argument(p)
     p.add_argument("--foot", choices=FOOT_NAMES, default=None,
                    help="default: the run's, params or frames file's foot, else toed")

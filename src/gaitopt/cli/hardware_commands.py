@@ -40,7 +40,8 @@ def register(sub) -> None:
     """Add the export, play and sysid sub-commands to the `gaitopt` parser."""
     p = sub.add_parser("export", help="write a gait as KRS servo frames (CSV or JSON) for the real robot")
     p.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="export RUN_DIR/best.json")
-    p.add_argument("--params", metavar="FILE", help="JSON or TOML params file: key x, the design in its space (key space; none: Eq. 1, 16 numbers, deg)")
+    p.add_argument("--params", metavar="FILE",
+                   help="JSON or TOML params file: key x, the design in its space (key space; none: Eq. 1, 16 numbers, deg)")
     add_frames_argument(p)
     p.add_argument("--foot", choices=FOOT_NAMES, default=None, help="default: the params or frames file's foot, else toed")
     p.add_argument("--robot", metavar="FILE", help="robot file read over the packaged KHR-3HV one (IDs, trims, limits)")
