@@ -1,0 +1,198 @@
+"""Writes BENCHMARKS.md's "Which design space holds" section and docs/benchmarks/spaces.md from the rows.
+
+The rows are `benchmarks/robust.py`'s cache of the issue-37 comparison (`--out runs/bench-spaces`),
+committed as benchmarks/results/bench-spaces-rows.json after each piece. This script walks
+nothing: it turns those rows into the summary (one line per config and budget, median [min - max]
+over its seeds) in BENCHMARKS.md and the per-seed table in docs/benchmarks/spaces.md, so the two
+pages say what the rows say and are remade in one command after each piece:
+
+    .venv/bin/python benchmarks/spaces_section.py
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import textwrap
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+ROWS = ROOT / "benchmarks" / "results" / "bench-spaces-rows.json"
+BENCHMARKS = ROOT / "BENCHMARKS.md"
+PER_SEED = ROOT / "docs" / "benchmarks" / "spaces.md"
+HEADING = "## Which design space holds: Eq. 1's coefficients or the ZMP walk engine's parameters?"
+NEXT_HEADING = "## Is the slip rule right?"
+#: Issue 37's targets for the default (median of seeds 0-4 at the demo's budget, 50 new draws).
+TARGET_HELD, TARGET_SURVIVAL, TARGET_FORWARD_MM = 0.95, 0.98, 200.0
+DEFAULT_BUDGET = 600
+#: Each config in the order of the tables, with what it is (benchmarks/robust.py's CONFIGS).
+LABELS = {
+    "zmp-default": "placo's default walk, not searched",
+    "zmp": "the walk engine, searched (the default)",
+    "zmp-gyro": "the walk engine with the gyro's four gains",
+    "zmp-chance95": "the walk engine, chance constraint 0.95",
+    "zmp-flat": "the walk engine on the flat sole",
+    "walking": "Eq. 1's 16 coefficients, searched (the default before)",
+    "gyro": "Eq. 1 with the gyro's four gains",
+}
+ENGINE_NAMES = ("step", "cycle", "CoM height", "foot lift", "ZMP margin", "double support", "trunk pitch")
+ENGINE_FORMATS = ("{:.1f} mm", "{:.2f} s", "{:.1f} mm", "{:.1f} mm", "{:.1f} mm", "{:.2f}", "{:.1f} deg")
+
+
+def load_rows(path: Path = ROWS) -> list[dict]:
+    """Every row, with its budget (from its key, `CONFIG-bBUDGET-sSEED-dDRAWS`)."""
+    rows = []
+    for key, row in json.loads(path.read_text()).items():
+        budget = int(key.rsplit("-b", 1)[1].split("-")[0])
+        rows.append({**row, "budget": budget})
+    return sorted(rows, key=lambda r: (list(LABELS).index(r["config"]), r["budget"], r["seed"]))
+
+
+def spread(values, scale: float = 1.0, fmt: str = ".1f") -> str:
+    v = [scale * x for x in values]
+    if len(v) == 1:
+        return f"{v[0]:{fmt}}"
+    return f"{statistics.median(v):{fmt}} [{min(v):{fmt}} - {max(v):{fmt}}]"
+
+
+def breaks_most(row: dict) -> str:
+    b = row["verified_breaks"]
+    name = max(b["failed"], key=lambda c: b["failed"][c])
+    return f"{name} {b['failed'][name]} (alone {b['only_cause'][name]})"
+
+
+def groups(rows: list[dict]) -> list[tuple[str, int, list[dict]]]:
+    out: dict[tuple[str, int], list[dict]] = {}
+    for r in rows:
+        out.setdefault((r["config"], r["budget"]), []).append(r)
+    return [(c, b, rs) for (c, b), rs in out.items()]
+
+
+def summary_table(rows: list[dict]) -> list[str]:
+    lines = ["| config | walks | seeds | nominal Z_f, mm | held, walking required, % | surviving (Eq. 11-14), % | "
+             "median perturbed Z_f, mm | search met its chance constraint | other contact model | push, N*s | "
+             "cost of transport |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for config, budget, rs in groups(rows):
+        searched = config != "zmp-default"
+        seeds = ", ".join(str(r["seed"]) for r in rs) if searched else "-"
+        push = sorted(r["push_ns"] for r in rs)
+        lines.append(f"| `{config}`: {LABELS[config]} | {budget if searched else 0} | {seeds} | "
+                     f"{spread([r['forward_mm'] for r in rs])} | {spread([r['verified_feasible_rate'] for r in rs], 100, '.0f')} | "
+                     f"{spread([r['verified_survival_rate'] for r in rs], 100, '.0f')} | "
+                     f"{spread([r['verified_forward_median_mm'] for r in rs])} | "
+                     + (f"{sum(bool(r['search_feasible']) for r in rs)} of {len(rs)} | " if searched else "- | ") +
+                     f"holds in {sum(r['contact_model_feasible'] for r in rs)} of {len(rs)} | "
+                     f"{push[0]:.1f}" + (f"-{push[-1]:.1f}" if push[-1] != push[0] else "") + " | "
+                     f"{spread([r['cost_of_transport'] for r in rs])} |")
+    return lines
+
+
+def per_seed_table(rows: list[dict]) -> list[str]:
+    lines = ["| config | walks | seed | nominal Z_f, mm | steps | slip, mm | held, walking required | surviving | "
+             "median perturbed Z_f, mm | breaks most (of 50) | weakest factor | other contact model | push, N*s | "
+             "cost of transport | search, s |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        searched = r["config"] != "zmp-default"
+        lines.append(f"| `{r['config']}` | {r['budget'] if searched else 0} | {r['seed'] if searched else '-'} | "
+                     f"{r['forward_mm']:.1f} | {r['steps']} | {r['slip_mm']:.1f} | {100 * r['verified_feasible_rate']:.0f} % | "
+                     f"{100 * r['verified_survival_rate']:.0f} % | {r['verified_forward_median_mm']:.1f} | {breaks_most(r)} | "
+                     f"{r['weakest_factor']} | {'holds' if r['contact_model_feasible'] else 'fails'} | "
+                     f"{r['push_ns']:.1f} | {r['cost_of_transport']:.1f} | {r.get('search_s', 0.0):.0f} |")
+    return lines
+
+
+def most_broken(rows: list[dict]) -> list[tuple[str, int]]:
+    """(constraint, in how many rows it fails most draws), most rows first."""
+    names = [max(r["verified_breaks"]["failed"], key=r["verified_breaks"]["failed"].get) for r in rows]
+    return sorted(((n, names.count(n)) for n in set(names)), key=lambda t: (-t[1], t[0]))
+
+
+def median_of(rows: list[dict], config: str, key: str, budget: int = DEFAULT_BUDGET) -> tuple[float, int]:
+    v = [r[key] for r in rows if r["config"] == config and r["budget"] == budget]
+    return (statistics.median(v) if v else float("nan")), len(v)
+
+
+def section(rows: list[dict]) -> list[str]:
+    held, n = median_of(rows, "zmp", "verified_feasible_rate")
+    survival, _ = median_of(rows, "zmp", "verified_survival_rate")
+    forward, _ = median_of(rows, "zmp", "verified_forward_median_mm")
+    eq1, n_eq1 = median_of(rows, "walking", "verified_feasible_rate")
+    eq1_forward, _ = median_of(rows, "walking", "verified_forward_median_mm")
+    unmet = [f"{what} (median {got})" for what, ok, got in (
+        (f"{TARGET_HELD * 100:.0f} % held with walking required", held >= TARGET_HELD, f"{held * 100:.0f} %"),
+        (f"{TARGET_SURVIVAL * 100:.0f} % surviving", survival >= TARGET_SURVIVAL, f"{survival * 100:.0f} %"),
+        (f"{TARGET_FORWARD_MM:.0f} mm median perturbed Z_f", forward >= TARGET_FORWARD_MM, f"{forward:.1f} mm"))
+        if not ok]
+    engine = [r for r in rows if r["config"] == "zmp" and r["budget"] == DEFAULT_BUDGET]
+    out = [HEADING, "",
+           f"The walk engine's, so it is the default since 2026-12-23: over {n} seeds at {DEFAULT_BUDGET} walks, sao on "
+           f"its seven parameters found gaits that hold on {held * 100:.0f} % (median) of 50 new draws with walking "
+           f"required, at a median perturbed Z_f of {forward:.1f} mm; on Eq. 1's 16 coefficients ({n_eq1} seeds) "
+           f"{eq1 * 100:.0f} % at {eq1_forward:.1f} mm. Toed foot, sao, searched at RK4 2.5 ms, the result chosen "
+           "among the top 5 on 15 hold-out draws, judged on 50 new draws (seed 12345) at RK4 1 ms; 2026-12-23 on one "
+           "host (a verify walk 2.4-5.0 s). Median [min - max] over the seeds; every seed's row, its parameters and "
+           "what broke it: [spaces.md](docs/benchmarks/spaces.md).", ""]
+    out += summary_table(rows)
+    out += ["",
+            "- **Not met** (issue 37's targets for the default): " + ("; ".join(unmet) if unmet else "none") + ".",
+            "- What breaks the walk engine's results most (the constraint most of the 50 draws fail): "
+            + ", ".join(f"{name} in {count} seeds" for name, count in most_broken(engine)) + "; "
+            f"{min(100 - 100 * r['verified_survival_rate'] for r in engine):.0f}-"
+            f"{max(100 - 100 * r['verified_survival_rate'] for r in engine):.0f} % of the draws fail the paper's "
+            "own constraints (no fall, straight, upright).",
+            "",
+            "```sh",
+            ".venv/bin/python benchmarks/robust.py --configs zmp --seeds 0 --budget 600 --draws 50 --workers 2 "
+            "--out runs/bench-spaces   # one call per config, seed and budget",
+            ".venv/bin/python benchmarks/spaces_section.py   # this section and spaces.md from the rows",
+            "```",
+            "",
+            "Results: `benchmarks/results/bench-spaces-rows.json` (copy it to `runs/bench-spaces/rows.json` to print "
+            "the tables without walking). History: [zmp.md](docs/benchmarks/zmp.md).", ""]
+    return out
+
+
+def per_seed_page(rows: list[dict]) -> list[str]:
+    out = ["# Which design space holds: every seed", "",
+           "Every run of the issue-37 comparison, one row a run, from `benchmarks/results/bench-spaces-rows.json` "
+           "(written by `benchmarks/spaces_section.py`; the summary and the commands are in "
+           "[BENCHMARKS.md](../../BENCHMARKS.md), \"Which design space holds\"). \"breaks most\" is the constraint "
+           "failed by most of the 50 new draws, and in how many it was the only one; the search's wall time depends "
+           "on the host's load, the rest does not.", ""]
+    out += per_seed_table(rows)
+    out += ["", "The walk engine's results (" + ", ".join(ENGINE_NAMES) + "):", ""]
+    for r in rows:
+        if r["config"].startswith("zmp") and r["config"] != "zmp-default":
+            values = ", ".join(f.format(v) for f, v in zip(ENGINE_FORMATS, r["x"]))
+            gains = (f"; gyro gains {', '.join(f'{g:.3f}' for g in r['x'][len(ENGINE_NAMES):])} s"
+                     if len(r["x"]) > len(ENGINE_NAMES) else "")
+            out.append(f"- `{r['config']}` {r['budget']} walks, seed {r['seed']}: {values}{gains}")
+    out.append("")
+    return out
+
+
+def wrap(lines: list[str], width: int = 115) -> str:
+    out = []
+    for line in lines:
+        if line.startswith(("|", "```", ".venv")) or len(line) <= width:
+            out.append(line)
+        else:
+            indent = "  " if line.startswith("- ") else ""
+            out.extend(textwrap.wrap(line, width, subsequent_indent=indent, break_on_hyphens=False,
+                                     break_long_words=False))
+    return "\n".join(out) + "\n"
+
+
+def main() -> None:
+    rows = load_rows()
+    text = BENCHMARKS.read_text()
+    start, end = text.index(HEADING), text.index(NEXT_HEADING)
+    BENCHMARKS.write_text(text[:start] + wrap(section(rows)) + text[end:])
+    PER_SEED.write_text(wrap(per_seed_page(rows)))
+    print(wrap(section(rows)))
+
+
+if __name__ == "__main__":
+    main()
