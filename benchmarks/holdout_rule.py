@@ -11,15 +11,16 @@ whether another rule over the same 16 walks would have picked results that hold 
 - `chance95`: the best robust score among those with at least 95 % of the 16 walks feasible (all of
   them); if none, today's choice.
 
-Every candidate of every run is walked on verify's 50 draws (seed 12345, the verify setting), so
-each rule's pick is judged exactly as `benchmarks/robust.py` judges a run's result (its verified
-share with walking required). The rules see only the hold-out walks, never these draws; `best of
-top` is the candidate that held most on them: what no rule over 16 walks can beat.
+Each rule's pick is judged as `benchmarks/robust.py` judges a run's result: its share feasible with
+walking required and its median Z_f on verify's 50 draws (seed 12345, the verify setting). Today's
+pick is the run's row (robust.py walked it on those draws); any other pick is walked here. The
+rules see only the hold-out walks, never these draws.
 
-    python benchmarks/holdout_rule.py --configs zmp --seeds 0 1 2 3 4
+    python benchmarks/holdout_rule.py --configs zmp --seeds 0 1 2 3 4 --results benchmarks/results/holdout-rule.json
 
-Each run's walks are kept in its directory (holdout-rule-d50.json), so an interrupted call loses
-at most one run's candidates. It reads the runs `benchmarks/robust.py` made (`--out`, `--budget`).
+It reads the runs and rows `benchmarks/robust.py` made (`--out`, `--budget`). Each candidate walked
+here is kept in its run's directory (holdout-rule-SEQ-d50.json): an interrupted call loses at most
+one candidate's walks.
 """
 
 from __future__ import annotations
@@ -38,52 +39,47 @@ from robust import CONFIGS
 STRICT_CHANCE = 0.95
 
 
-def candidate_walks(directory: Path, config: str, seed: int, budget: int, draws: int, threads: int) -> dict:
-    """The run's hold-out table and, per candidate, its feasible flags and Z_f on verify's draws (cached)."""
+def verified(directory: Path, config: str, seed: int, budget: int, draws: int, threads: int, candidate: dict,
+             row: dict | None) -> dict:
+    """A candidate's share feasible and median Z_f on verify's draws: its run's row when it is the run's
+    result (robust.py verified it there, on the same draws), else walked here (kept in the run's directory)."""
+    if row is not None and row["x"] == candidate["x"]:
+        return {"feasible_rate": row["verified_feasible_rate"], "forward_median_mm": row["verified_forward_median_mm"]}
     from gaitopt.config import load_config
     from gaitopt.simulation.perturbations import draw_perturbations
-    from gaitopt.storage import RunDatabase
     from gaitopt.verify import VERIFY_SEED
 
-    cache = directory / f"holdout-rule-d{draws}.json"
+    cache = directory / f"holdout-rule-{candidate['seq']}-d{draws}.json"
     if cache.exists():
         return json.loads(cache.read_text())
-    with RunDatabase.in_directory(directory, readonly=True) as db:
-        holdout = db.info()["holdout"]
     judged = load_config(None, {**CONFIGS[config], "budget": budget, "seed": seed}).problem("verify").single_walk()
     sim = judged.simulator()
     perturbations = draw_perturbations(draws, sim.model.nbody, sim.model.nu, VERIFY_SEED)
-    out = {"chosen": holdout["chosen"]["seq"], "candidates": []}
-    for c in holdout["candidates"]:
-        walks = judged.score_walks(sim.walk_batch([np.asarray(c["x"])] * draws, nthread=threads,
-                                                  perturbations=perturbations))
-        out["candidates"].append({"seq": c["seq"], "holdout": c["score"],
-                                  "verified_feasible": [bool(w["feasible"]) for w in walks],
-                                  "verified_forward_mm": [float(w["forward_mm"]) for w in walks]})
+    walks = judged.score_walks(sim.walk_batch([np.asarray(candidate["x"])] * draws, nthread=threads,
+                                              perturbations=perturbations))
+    out = {"feasible_rate": float(np.mean([w["feasible"] for w in walks])),
+           "forward_median_mm": float(np.median([w["forward_mm"] for w in walks]))}
     cache.write_text(json.dumps(out))
     return out
 
 
 def pick(candidates: list[dict], rule: str) -> dict:
-    """The candidate a rule keeps, from the hold-out walks alone."""
+    """The candidate a rule keeps, from its hold-out walks alone (the run's hold-out table's entries)."""
     def score(c):
-        h = c["holdout"]
-        return (not h["feasible"], h["objective"], c["seq"])
+        return (not c["score"]["feasible"], c["score"]["objective"], c["seq"])
 
     if rule == "score":
         return min(candidates, key=score)
     if rule == "share":
-        return min(candidates, key=lambda c: (-c["holdout"]["walks_feasible_share"], *score(c)))
+        return min(candidates, key=lambda c: (-c["score"]["walks_feasible_share"], *score(c)))
     if rule == "chance95":
-        strict = [c for c in candidates if c["holdout"]["walks_feasible_share"]
-                  >= math.ceil(STRICT_CHANCE * c["holdout"]["n_walks"]) / c["holdout"]["n_walks"]]
+        strict = [c for c in candidates if c["score"]["walks_feasible_share"]
+                  >= math.ceil(STRICT_CHANCE * c["score"]["n_walks"]) / c["score"]["n_walks"]]
         return min(strict or candidates, key=score)
-    if rule == "best of top":
-        return max(candidates, key=lambda c: (np.mean(c["verified_feasible"]), -c["seq"]))
-    raise ValueError(rule)
+    raise ValueError(f"rule: {rule!r} is not one of {RULES}")
 
 
-RULES = ("score", "share", "chance95", "best of top")
+RULES = ("score", "share", "chance95")
 
 
 def main() -> None:
@@ -94,21 +90,39 @@ def main() -> None:
     p.add_argument("--draws", type=int, default=50)
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--out", default="runs/bench-spaces")
+    p.add_argument("--results", default=None, help="also write each rule's picks here, JSON "
+                   "(benchmarks/results/holdout-rule.json: benchmarks/spaces_section.py shows them)")
     args = p.parse_args()
-    print("| config | rule | seeds | held on 50 new draws, walking required | median perturbed Z_f, mm | "
+    from gaitopt.storage import RunDatabase
+
+    rows_path = Path(args.out) / "rows.json"
+    rows = json.loads(rows_path.read_text()) if rows_path.exists() else {}
+    print("| config | rule | seeds | held on 50 new draws, walking required, % | median perturbed Z_f, mm | "
           "picks today's result |")
     print("| --- | --- | --- | --- | --- | --- |")
+    results = []
     for config in args.configs:
-        runs = [candidate_walks(Path(args.out) / f"{config}-b{args.budget}-s{s}", config, s, args.budget,
-                                args.draws, args.threads) for s in args.seeds]
+        runs = []
+        for seed in args.seeds:
+            directory = Path(args.out) / f"{config}-b{args.budget}-s{seed}"
+            with RunDatabase.in_directory(directory, readonly=True) as db:
+                holdout = db.info()["holdout"]
+            runs.append((seed, directory, holdout, rows.get(f"{config}-b{args.budget}-s{seed}-d{args.draws}")))
         for rule in RULES:
-            picks = [pick(r["candidates"], rule) for r in runs]
-            held = [100 * float(np.mean(c["verified_feasible"])) for c in picks]
-            z = [float(np.median(c["verified_forward_mm"])) for c in picks]
-            same = sum(c["seq"] == r["chosen"] for c, r in zip(picks, runs))
-            print(f"| `{config}` | {rule} | {', '.join(map(str, args.seeds))} | {spread(held)} % "
-                  f"({' '.join(f'{h:.0f}' for h in held)}) | {spread(z)} | {same} of {len(runs)} |", flush=True)
-
+            picks = [(pick(h["candidates"], rule), h, seed, d, row) for seed, d, h, row in runs]
+            judged = [verified(d, config, seed, args.budget, args.draws, args.threads, c, row)
+                      for c, h, seed, d, row in picks]
+            held = [100 * j["feasible_rate"] for j in judged]
+            same = sum(c["seq"] == h["chosen"]["seq"] for c, h, *_ in picks)
+            results.append({"config": config, "budget": args.budget, "rule": rule, "seeds": args.seeds,
+                            "seqs": [c["seq"] for c, *_ in picks], "same_as_today": same,
+                            "feasible_rate": [j["feasible_rate"] for j in judged],
+                            "forward_median_mm": [j["forward_median_mm"] for j in judged]})
+            print(f"| `{config}` | {rule} | {', '.join(map(str, args.seeds))} | {spread(held)} "
+                  f"({' '.join(f'{h:.0f}' for h in held)}) | {spread([j['forward_median_mm'] for j in judged])} | "
+                  f"{same} of {len(runs)} |", flush=True)
+    if args.results:
+        Path(args.results).write_text(json.dumps(results, indent=1) + "\n")
 
 if __name__ == "__main__":
     main()

@@ -20,6 +20,8 @@ ROOT = Path(__file__).resolve().parent.parent
 ROWS = ROOT / "benchmarks" / "results" / "bench-spaces-rows.json"
 BENCHMARKS = ROOT / "BENCHMARKS.md"
 PER_SEED = ROOT / "docs" / "benchmarks" / "spaces.md"
+#: benchmarks/holdout_rule.py's results: how the result is chosen among a run's top 5 candidates.
+HOLDOUT_RULES = ROOT / "benchmarks" / "results" / "holdout-rule.json"
 HEADING = "## Which design space holds: Eq. 1's coefficients or the ZMP walk engine's parameters?"
 NEXT_HEADING = "## Is the slip rule right?"
 #: Issue 37's targets for the default (median of seeds 0-4 at the demo's budget, 50 new draws).
@@ -114,6 +116,34 @@ def median_of(rows: list[dict], config: str, key: str, budget: int = DEFAULT_BUD
     return (statistics.median(v) if v else float("nan")), len(v)
 
 
+def holdout_rules() -> list[dict]:
+    return json.loads(HOLDOUT_RULES.read_text()) if HOLDOUT_RULES.exists() else []
+
+
+def holdout_rule_lines(results: list[dict]) -> list[str]:
+    """The table of benchmarks/holdout_rule.py: each final-choice rule's picks, judged on the 50 new draws."""
+    lines = ["| config | walks | rule | seeds | held, walking required, % (each seed) | median perturbed Z_f, mm | "
+             "picks today's result |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for r in results:
+        held = [100 * v for v in r["feasible_rate"]]
+        lines.append(f"| `{r['config']}` | {r['budget']} | {r['rule']} | {', '.join(map(str, r['seeds']))} | "
+                     f"{spread(held, fmt='.0f')} ({' '.join(f'{h:.0f}' for h in held)}) | "
+                     f"{spread(r['forward_median_mm'])} | {r['same_as_today']} of {len(r['seeds'])} |")
+    return lines
+
+
+def holdout_rule_bullet(results: list[dict]) -> list[str]:
+    today = next((r for r in results if r["rule"] == "score"), None)
+    if today is None:
+        return []
+    base = statistics.median(today["feasible_rate"])
+    others = [(r["rule"], statistics.median(r["feasible_rate"]) - base) for r in results if r["rule"] != "score"]
+    return ["- The final choice among a run's top 5 is not what holds the share down: choosing by "
+            + " or ".join(f"`{rule}`" for rule, _ in others) + " instead of the robust score (benchmarks/holdout_rule.py, "
+            "the same hold-out walks) moves the median held share by "
+            + ", ".join(f"{100 * d:+.0f}" for _, d in others) + " points ([spaces.md](docs/benchmarks/spaces.md))."]
+
+
 def section(rows: list[dict]) -> list[str]:
     held, n = median_of(rows, "zmp", "verified_feasible_rate")
     survival, _ = median_of(rows, "zmp", "verified_survival_rate")
@@ -142,6 +172,7 @@ def section(rows: list[dict]) -> list[str]:
             f"{min(100 - 100 * r['verified_survival_rate'] for r in engine):.0f}-"
             f"{max(100 - 100 * r['verified_survival_rate'] for r in engine):.0f} % of the draws fail the paper's "
             "own constraints (no fall, straight, upright).",
+            *holdout_rule_bullet(holdout_rules()),
             "",
             "```sh",
             ".venv/bin/python benchmarks/robust.py --configs zmp --seeds 0 --budget 600 --draws 50 --workers 2 "
@@ -170,6 +201,17 @@ def per_seed_page(rows: list[dict]) -> list[str]:
                      if len(r["x"]) > len(ENGINE_NAMES) else "")
             out.append(f"- `{r['config']}` {r['budget']} walks, seed {r['seed']}: {values}{gains}")
     out.append("")
+    results = holdout_rules()
+    if results:
+        out += ["## How the result is chosen among the top 5", "",
+                "A run ends by walking its 5 best candidates on the nominal walk and 15 hold-out draws and keeping "
+                "the best robust score among those that meet the chance constraint (`score`). `share` keeps the "
+                "highest share of those 16 walks feasible (ties by the score); `chance95` the best score among those "
+                "with all 16 feasible (today's pick when none is). Each pick is judged on the 50 new draws, as a "
+                "run's result is above; no rule sees them.", ""]
+        out += holdout_rule_lines(results)
+        out += ["", "```sh", ".venv/bin/python benchmarks/holdout_rule.py --configs zmp --seeds 0 1 2 3 4 "
+                "--results benchmarks/results/holdout-rule.json", "```", ""]
     return out
 
 
