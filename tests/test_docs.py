@@ -33,6 +33,18 @@ def test_cli_reference_is_the_parsers_help():
         f"docs/cli.md differs from the parsers' --help: regenerate it with `{REGENERATE}`")
 
 
+def test_cli_reference_names_an_options_value_once_on_every_python():
+    """Python 3.13's argparse prints `-o, --out DIR` where 3.11 prints `-o DIR, --out DIR`; gaitopt's
+    formatter prints the first on both, so docs/cli.md (and `--help`) read the same on either."""
+    import re
+
+    from gaitopt.cli.reference import reference_markdown
+
+    page = reference_markdown()
+    assert "  -o, --out DIR  " in page and "  -o, --output FILE  " in page
+    assert not re.search(r"^  -\w [A-Z][A-Z_.]*, --", page, re.MULTILINE)
+
+
 def test_cli_reference_does_not_depend_on_the_terminal(monkeypatch):
     from gaitopt.cli.reference import reference_markdown
 

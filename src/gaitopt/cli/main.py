@@ -18,8 +18,23 @@ from .common import (add_gait_arguments, add_output_argument, check_outputs, foo
                      print_json)
 
 
+class HelpFormatter(argparse.HelpFormatter):
+    """argparse's help with an option's value named once, after all its names (`-o, --out DIR`): Python 3.13
+    prints it so and 3.11 as `-o DIR, --out DIR`; one layout keeps `--help` and docs/cli.md alike on both."""
+
+    def _format_action_invocation(self, action: argparse.Action) -> str:  # argparse's hook for this line
+        if not action.option_strings or action.nargs == 0:
+            return super()._format_action_invocation(action)
+        return ", ".join(action.option_strings) + " " + self._format_args(
+            action, self._get_default_metavar_for_optional(action))
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports a usage error on one line, exit status 2."""
+    """argparse that reports a usage error on one line, exit status 2, and formats its help with HelpFormatter."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str):  # noqa: D401 - argparse API
         self.exit(2, f"{self.prog}: error: {message}\n")

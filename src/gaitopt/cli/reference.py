@@ -31,7 +31,9 @@ def subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentP
 
 def _help(parser: argparse.ArgumentParser, width: int) -> str:
     """`parser`'s --help text at `width` columns, however wide the terminal is."""
-    parser.formatter_class = functools.partial(argparse.HelpFormatter, width=width)
+    from .main import HelpFormatter
+
+    parser.formatter_class = functools.partial(HelpFormatter, width=width)
     return parser.format_help().rstrip() + "\n"
 
 
