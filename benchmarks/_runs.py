@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import resource
 import statistics
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from gaitopt.config import load_config
@@ -32,24 +34,39 @@ def walking_gaits(rows_path) -> list[tuple[int, list]]:
     return gaits
 
 
+def cpu_s(who: int = resource.RUSAGE_SELF) -> float:
+    """CPU seconds (user + system) of this process (RUSAGE_SELF) or of its children that have ended
+    (RUSAGE_CHILDREN): a machine's load slows the wall clock, not these."""
+    usage = resource.getrusage(who)
+    return usage.ru_utime + usage.ru_stime
+
+
 def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, workers, draws: int) -> dict:
     """sao under the config `overrides` (dotted names) into `out` (resumed if there), as `gaitopt optimize`
     does it: the search at the search setting, the result chosen at the verify setting
     (verify.choose_result, cached in the run database), then verified with `draws` new perturbations.
 
     One row: what the run found, the chosen gait's nominal walk at the verify setting and its
-    verification, and the wall time of each part.
+    verification, and the wall time of each part; with a process pool also the search's CPU seconds:
+    sao's own process (`search_own_cpu_s`) and the walkers (`search_walker_cpu_s`, their start included),
+    which the machine's load does not inflate as it does walls, and the walk engine's planning inside
+    the walkers (`search_plan_s`, its wall time there: under load, more than its CPU time).
     """
     config = load_config(None, {**overrides, "budget": budget, "seed": seed})
     problem, judged = config.problem("search"), config.problem("verify")
     out.mkdir(parents=True, exist_ok=True)
     executor = make_executor(workers)
-    start = time.perf_counter()
+    own = isinstance(executor, ProcessPoolExecutor)  # the walks in child processes: their CPU apart from sao's
+    start, began_at = time.perf_counter(), time.time()
+    own_cpu, child_cpu = cpu_s(), cpu_s(resource.RUSAGE_CHILDREN)
     try:
         with RunDatabase.in_directory(out) as store:
             result = minimize(problem, method="sao", budget=budget, seed=seed, executor=executor, store=store,
                               options=config.sao, prior=config.prior)
             search_s = time.perf_counter() - start
+            own_cpu = cpu_s() - own_cpu
+            executor.shutdown()  # its processes end, so their CPU time is counted
+            child_cpu = cpu_s(resource.RUSAGE_CHILDREN) - child_cpu
             rows = store.rows()
             cached = store.info().get("holdout")
             chosen = choose_result(judged, rows, config.robust.holdout_top, config.robust.holdout_draws,
@@ -72,6 +89,10 @@ def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, work
            "foot": config.foot,
            "search_settings": problem.describe(), "verify_settings": judged.describe(),
            "x": [float(v) for v in chosen["x"]], "search_s": search_s, "choose_s": choose_s}
+    if own:  # CPU s of this call's search (of a resumed run, its last part): sao's process, the walkers, and
+        # the walk engine's planning inside the walkers (its wall time, one plan per candidate walked here)
+        plan_s = sum(float((r.metrics or {}).get("plan_s") or 0.0) for r in rows if r.started_at >= began_at)
+        row.update(search_own_cpu_s=own_cpu, search_walker_cpu_s=child_cpu, search_plan_s=plan_s)
     tick = time.perf_counter()
     if draws:  # an infeasible result is verified too, as `gaitopt optimize` does
         v = verify_design(judged, chosen["x"], draws=draws)
