@@ -57,6 +57,15 @@ def spread(values, scale: float = 1.0, fmt: str = ".1f") -> str:
     return f"{statistics.median(v):{fmt}} [{min(v):{fmt}} - {max(v):{fmt}}]"
 
 
+def own_share(row: dict) -> float | None:
+    """The search's own time (sao's process and the walk engine's planning) over the walks' own, from the CPU
+    seconds benchmarks/_runs.py records (None for a row made before it did)."""
+    if "search_own_cpu_s" not in row:
+        return None
+    plan = row.get("search_plan_s") or 0.0
+    return (row["search_own_cpu_s"] + plan) / max(row["search_walker_cpu_s"] - plan, 1e-9)
+
+
 def breaks_most(row: dict) -> str:
     b = row["verified_breaks"]
     name = max(b["failed"], key=lambda c: b["failed"][c])
@@ -93,15 +102,16 @@ def summary_table(rows: list[dict]) -> list[str]:
 def per_seed_table(rows: list[dict]) -> list[str]:
     lines = ["| config | walks | seed | nominal Z_f, mm | steps | slip, mm | held, walking required | surviving | "
              "median perturbed Z_f, mm | breaks most (of 50) | weakest factor | other contact model | push, N*s | "
-             "cost of transport | search, s |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "cost of transport | search, s | search's own CPU, % of the walks' |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         searched = r["config"] != "zmp-default"
         lines.append(f"| `{r['config']}` | {r['budget'] if searched else 0} | {r['seed'] if searched else '-'} | "
                      f"{r['forward_mm']:.1f} | {r['steps']} | {r['slip_mm']:.1f} | {100 * r['verified_feasible_rate']:.0f} % | "
                      f"{100 * r['verified_survival_rate']:.0f} % | {r['verified_forward_median_mm']:.1f} | {breaks_most(r)} | "
                      f"{r['weakest_factor']} | {'holds' if r['contact_model_feasible'] else 'fails'} | "
-                     f"{r['push_ns']:.1f} | {r['cost_of_transport']:.1f} | {r.get('search_s', 0.0):.0f} |")
+                     f"{r['push_ns']:.1f} | {r['cost_of_transport']:.1f} | {r.get('search_s', 0.0):.0f} | "
+                     + (f"{100 * own_share(r):.1f} % |" if own_share(r) is not None else "- |"))
     return lines
 
 
@@ -191,7 +201,9 @@ def per_seed_page(rows: list[dict]) -> list[str]:
            "(written by `benchmarks/spaces_section.py`; the summary and the commands are in "
            "[BENCHMARKS.md](../../BENCHMARKS.md), \"Which design space holds\"). \"breaks most\" is the constraint "
            "failed by most of the 50 new draws, and in how many it was the only one; the search's wall time depends "
-           "on the host's load, the rest does not.", ""]
+           "on the host's load, the rest does not. The search's own CPU is sao's process plus the walk engine's planning "
+           "(its wall time inside the walkers), over the walkers' CPU less that planning (benchmarks/_runs.py; rows "
+           "from 2026-12-24 on).", ""]
     out += per_seed_table(rows)
     out += ["", "The walk engine's results (" + ", ".join(ENGINE_NAMES) + "):", ""]
     for r in rows:
