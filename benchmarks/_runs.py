@@ -9,7 +9,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from gaitopt.config import load_config
+from gaitopt.config import load_config, to_dict
 from gaitopt.executors import make_executor
 from gaitopt.executors.cores import available_cores
 from gaitopt.optimizers import minimize
@@ -61,6 +61,8 @@ def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, work
     own_cpu, child_cpu = cpu_s(), cpu_s(resource.RUSAGE_CHILDREN)
     try:
         with RunDatabase.in_directory(out) as store:
+            if "config" not in store.info():  # as `gaitopt optimize` keeps it: report, verify read the run's space
+                store.set_info(config=to_dict(config), identity=config.identity(), seed=seed, method="sao")
             result = minimize(problem, method="sao", budget=budget, seed=seed, executor=executor, store=store,
                               options=config.sao, prior=config.prior)
             search_s = time.perf_counter() - start

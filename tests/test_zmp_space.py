@@ -122,3 +122,20 @@ def test_the_gyro_stabilizes_the_walk_engine_as_it_does_eq1():
                                           np.concatenate([x, [0.02, 0.02, 0.02, 0.02]])])
     assert np.array_equal(zero.qpos, plain.qpos)
     assert not np.array_equal(gained.ctrl, zero.ctrl)
+
+
+def test_a_walk_engine_run_stored_without_its_config_is_a_one_line_error_of_report(tmp_path, capsys):
+    """A run database with no config is read as Eq. 1's (runs made before the walk engine was the
+    default); a walk-engine design in one is a one-line error of `report` naming both sizes, not a
+    traceback from the simulator."""
+    from gaitopt.storage import RunDatabase
+
+    x = ZmpSpace().default_design()
+    with RunDatabase.in_directory(tmp_path) as db:
+        seq = db.insert_running(x)
+        db.finish(seq, {"status": "ok", "objective": -90.0, "feasible": True, "forward_mm": 90.0, "n_walks": 1})
+    assert main(["report", str(tmp_path), "--no-video"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert "7 variables" in err[0] and "has 16" in err[0] and "stores no config" in err[0]
+    assert not (tmp_path / "report").exists()

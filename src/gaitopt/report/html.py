@@ -311,13 +311,17 @@ def write_report(run_dir: str | Path, video: bool = True, width: int = DEFAULT_W
     run, row = runset.best()
     if row is None:
         raise InputError(f"run_dir: '{root}' holds no finished evaluation yet")
+    config = stored_config(run.config)
+    if len(row.x) != config.gait.dim:  # e.g. a database written without its config (read as Eq. 1's)
+        raise InputError(f"run_dir: '{run.directory}' holds designs of {len(row.x)} variables, but its design space "
+                         f"({config.gait.describe()}) has {config.gait.dim}"
+                         + ("" if run.config else "; its database stores no config, so it is read as Eq. 1's"))
     out = root / REPORT_DIR
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"run_dir: cannot create '{out}': {exc.strerror}") from None
     timings: dict = {}
-    config = stored_config(run.config)
     problem = config.problem()  # the run's own robot (foot, servo model, space) at the verify setting
     warnings = []
     tick = time.perf_counter()
