@@ -50,7 +50,9 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `zmp` (the default): the robust objective on the ZMP walk engine's parameters instead of Eq. 1's 16 coefficients
   (`--space zmp`, zmp.space: step length, cycle, CoM height, foot lift, ZMP margin, double support,
   trunk pitch; each candidate planned by placo in the worker), prior centred on placo's default walk;
-  `zmp-gyro` the same with the gyro's four gains beside them; `zmp-default` that default walk itself,
+  `zmp-gyro` the same with the gyro's four gains beside them; `zmp-step` with step timing (a swing foot
+  that lands early moves the plan on to its touchdown: simulation.controllers.StepTimer), `zmp-gyro-step`
+  with both; `zmp-default` that default walk itself,
   not searched (0 walks of search), verified as the others are (issue 37: which space holds best);
   `zmp-chance95` the walk engine with the chance constraint at 0.95 instead of 0.8: all 16 of a
   candidate's walks must hold (ceil(0.95 x 16) = 16; at 0.8, 13), so the search cannot trade 3
@@ -134,6 +136,8 @@ CONFIGS = {
     "gyro-prior": {**PAPER, "gait.stabilizer": "gyro", "prior_centre": gyro_prior_centre()},
     "zmp": {"gait.family": "zmp"},
     "zmp-gyro": {"gait.family": "zmp", "gait.stabilizer": "gyro"},
+    "zmp-step": {"gait.family": "zmp", "gait.stabilizer": "step"},
+    "zmp-gyro-step": {"gait.family": "zmp", "gait.stabilizer": "gyro+step"},
     "zmp-default": {"gait.family": "zmp"},
     "zmp-chance95": {"gait.family": "zmp", "robust.chance": 0.95},
     "zmp-flat": {"gait.family": "zmp", "foot": "flat"},

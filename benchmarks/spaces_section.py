@@ -32,6 +32,8 @@ LABELS = {
     "zmp-default": "placo's default walk, not searched",
     "zmp": "the walk engine, searched (the default)",
     "zmp-gyro": "the walk engine with the gyro's four gains",
+    "zmp-step": "the walk engine with step timing",
+    "zmp-gyro-step": "the walk engine with the gyro and step timing",
     "zmp-chance95": "the walk engine, chance constraint 0.95",
     "zmp-flat": "the walk engine on the flat sole",
     "walking": "Eq. 1's 16 coefficients, searched (the default before)",

@@ -139,3 +139,75 @@ def test_a_walk_engine_run_stored_without_its_config_is_a_one_line_error_of_repo
     assert len(err) == 1, err
     assert "7 variables" in err[0] and "has 16" in err[0] and "stores no config" in err[0]
     assert not (tmp_path / "report").exists()
+
+
+def test_step_timing_reads_the_walk_engines_steps_from_its_commands():
+    """The swings step timing finds by forward kinematics of the commands are the plan's own single supports:
+    as many, left foot first, alternating, each inside its planned single support (to one controller period)."""
+    from gaitopt.gait.space import STABILIZER_PERIOD_S
+    from gaitopt.simulation.controllers import planned_swings
+
+    space = ZmpSpace(stabilizer="step")
+    sim = GaitProblem(space=space).simulator()
+    x = space.default_design()
+    plan = space.plan(x)
+    every = round(STABILIZER_PERIOD_S / sim.settings.timestep_s)
+    swings = planned_swings(sim.model, int(sim.model.key("home").id), sim.index, sim.controls(x), every)
+    assert len(swings) == plan.steps >= 4
+    assert [side for side, _, _ in swings] == [k % 2 for k in range(len(swings))]  # 0 left, 1 right
+    dt, tol = sim.settings.timestep_s, STABILIZER_PERIOD_S + 1e-9
+    for (side, first, touchdown), (a, b) in zip(swings, plan.single_supports):
+        assert plan.start_s + a - tol <= first * dt < touchdown * dt <= plan.start_s + b + tol
+
+
+def test_step_timing_moves_the_plan_on_to_the_touchdown_of_a_foot_that_lands_early():
+    """A contact of the swing foot in the second half of its swing moves the commands on to its touchdown, one
+    servo delay later; a contact in the first half, or of the other foot, leaves them as planned."""
+    from gaitopt.simulation.controllers import StepTimer
+
+    sim = GaitProblem(space=ZmpSpace()).simulator()
+    n_steps, nu = 400, sim.model.nu
+    nominal = np.repeat(np.arange(n_steps, dtype=float)[:, None], nu, axis=1)[None]  # row r holds r
+    sensors = np.zeros((1, sim.model.nsensordata))
+
+    def timer():
+        return StepTimer(sim.index, nominal.copy(), [[(0, 100, 200), (1, 220, 320)]], [5], n_steps)
+
+    def pressed(side: str) -> np.ndarray:
+        s = sensors.copy()
+        s[0, sim.index.sensor[f"{side}_foot_contact"].start + 3] = 5.0  # N, the net normal force
+        return s
+
+    for step, side in ((120, "left"), (160, "right")):  # the first half of the left swing; the foot in stance
+        t, controls = timer(), nominal.copy()
+        t.apply(controls, np.array([0]), step, 10, pressed(side))
+        assert t.shift_steps[0] == 0 and np.array_equal(controls, nominal)
+    t, controls = timer(), nominal.copy()
+    t.apply(controls, np.array([0]), 160, 10, pressed("left"))
+    assert t.shift_steps[0] == 40 and t.resets[0] == 1
+    np.testing.assert_array_equal(controls[0, 165:175, 0], np.arange(205, 215))  # 40 rows on, from 160 + 5
+    np.testing.assert_array_equal(controls[0, :165], nominal[0, :165])
+    t.apply(controls, np.array([0]), 170, 10, sensors)  # the plan runs on ahead, the swing over
+    np.testing.assert_array_equal(controls[0, 175:185, 0], np.arange(215, 225))
+    t.apply(controls, np.array([0]), 390, 10, sensors)  # past the plan's end: its last row held
+    np.testing.assert_array_equal(controls[0, 395:, 0], n_steps - 1)
+
+
+def test_a_walk_with_step_timing_follows_its_plan_shifted_ahead():
+    """Walked with step timing, the walk engine's default walk gets its planned command rows, each from the
+    same row or a later one of the plan; the steps it lands early make it differ from the open-loop walk."""
+    space = ZmpSpace(stabilizer="step")
+    assert space.dim == 7 and space.describe() == "zmp walk engine + step timing (7)"
+    assert ZmpSpace(stabilizer="gyro+step").describe() == "zmp walk engine + gyro + step timing (11)"
+    timed = GaitProblem(space=space).simulator()
+    x = space.default_design()
+    planned = timed.controls(x)
+    walk = timed.walk(x)
+    applied = walk.ctrl[: timed.n_steps]
+    assert not np.array_equal(applied, planned)
+    shift = 0
+    for row in range(0, len(applied), 10):
+        while row + shift < len(planned) - 1 and not np.array_equal(applied[row], planned[row + shift]):
+            shift += 1
+        assert np.array_equal(applied[row], planned[min(row + shift, len(planned) - 1)]), row
+    assert 0 < shift < 0.5 / timed.settings.timestep_s  # ahead of the clock, by less than half a second

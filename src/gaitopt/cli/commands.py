@@ -54,7 +54,9 @@ def register(sub) -> None:
     p.add_argument("--free-cycle", action="store_true", default=None,
                    help="widen Eq. 1's design (--space paper): the gait cycle cycle_s as a design variable (s)")
     p.add_argument("--stabilizer", choices=STABILIZERS, default=None,
-                   help="gyro: torso pitch/roll rate fed back to hips and ankles, four gains as design variables")
+                   help="gyro: torso pitch/roll rate fed back to hips and ankles, four gains as design variables; "
+                        "step: a swing foot that lands early moves the walk on to its touchdown (foot contacts); "
+                        "gyro+step: both")
     p.add_argument("--codesign", choices=CODESIGNS, default=None,
                    help="foot: the toed foot's big-toe width ratio, toe length, heel ratio, ankle position and "
                         "toe-spring scale as design variables beside Eq. 1's gait (--space paper; bounds: "

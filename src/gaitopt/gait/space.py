@@ -14,6 +14,8 @@ optional extensions add variables after the 16, in this order:
   and both ankle pitches, its roll rate to both hip rolls and both ankle rolls. The walk's
   controller applies them (simulation.rollout) every `STABILIZER_PERIOD_S` from the gyro reading
   of the period before, and the correction reaches the servos one servo delay later.
+  `stabilizer="step"` adds no variables: step timing (simulation.controllers.StepTimer) moves the
+  walk on to a step's planned touchdown when the swing foot lands early; "gyro+step" is both.
 - foot co-design (`codesign="foot"`): the toed foot's five design variables (robot.foot_design:
   big-toe width ratio, toe length m, heel ratio, ankle position ratio, toe-spring scale), after the
   gait's. `foot_params(x)` is the walk's foot; the simulator sets it through per-walk model fields
@@ -34,13 +36,27 @@ from ..robot.foot_design import FOOT_VARIABLES, foot_params
 from ..robot.parameters import FootParams
 from .functions import CYCLE_S, LEG_COMMAND_NAMES, PARAMETER_NAMES, leg_commands
 
-STABILIZERS = ("none", "gyro")
+#: The walk's feedback: none (open loop), the gyro stabilizer (four gains as design variables), step timing
+#: (simulation.controllers.StepTimer: a swing foot that lands early moves the walk on to its touchdown; no
+#: design variables), or both ("gyro+step").
+STABILIZERS = ("none", "gyro", "step", "gyro+step")
 #: The design spaces: the paper's Eq. 1 coefficients (this module) or the ZMP walk engine's parameters (zmp.space).
 FAMILIES = ("paper", "zmp")
 #: What besides the gait a design vector may design: nothing (the paper) or the toed foot.
 CODESIGNS = ("none", "foot")
-#: Controller period of the gyro stabilizer, s (the rate at which a servo controller mixes the gyro in).
+#: Controller period of the gyro stabilizer and of step timing, s (the rate at which a servo controller
+#: mixes the gyro in and reads the feet).
 STABILIZER_PERIOD_S = 0.01
+
+
+def has_gyro(stabilizer: str) -> bool:
+    """Whether a STABILIZERS choice feeds the gyro back (its four gains are design variables)."""
+    return "gyro" in stabilizer.split("+")
+
+
+def has_step_timing(stabilizer: str) -> bool:
+    """Whether a STABILIZERS choice times the steps by the feet's contacts."""
+    return "step" in stabilizer.split("+")
 
 #: The extra variables of each extension: name, unit, default bounds (low, high), neutral value.
 CLEARANCE_VARIABLES = (("e3", "deg", (-8.0, 8.0), 0.0), ("e4", "deg", (-5.0, 5.0), 0.0))
@@ -62,7 +78,8 @@ class GaitSpace:
     clearance: bool = False
     #: Make the gait cycle a design variable, s.
     free_cycle: bool = False
-    #: "none" (open loop, the paper) or "gyro" (torso-rate feedback with four gains as design variables).
+    #: "none" (open loop, the paper), "gyro" (torso-rate feedback with four gains as design variables),
+    #: "step" (step timing by the feet's contacts) or "gyro+step" (STABILIZERS).
     stabilizer: str = "none"
     #: "none" (the gait alone) or "foot" (the toed foot's five variables after the gait's, robot.foot_design).
     codesign: str = "none"
@@ -88,7 +105,7 @@ class GaitSpace:
 
     def _extras(self) -> tuple:
         return ((CLEARANCE_VARIABLES if self.clearance else ()) + (CYCLE_VARIABLES if self.free_cycle else ())
-                + (GYRO_VARIABLES if self.stabilizer == "gyro" else ())
+                + (GYRO_VARIABLES if has_gyro(self.stabilizer) else ())
                 + (FOOT_VARIABLES if self.codesign == "foot" else ()))
 
     def as_dict(self) -> dict:
@@ -156,7 +173,7 @@ class GaitSpace:
 
     def gyro_gains_s(self, x: np.ndarray) -> np.ndarray | None:
         """(pitch->hip, pitch->ankle, roll->hip, roll->ankle) gains of x, s; None when open loop."""
-        if self.stabilizer != "gyro":
+        if not has_gyro(self.stabilizer):
             return None
         return np.array([self.value(x, v[0], 0.0) for v in GYRO_VARIABLES])
 
@@ -200,7 +217,8 @@ class GaitSpace:
     def describe(self) -> str:
         """One line naming the space, e.g. 'paper (16)' or 'paper + clearance + gyro (22)'."""
         parts = ["paper"] + [name for name, on in (("clearance", self.clearance), ("cycle", self.free_cycle),
-                                                   ("gyro", self.stabilizer == "gyro"),
+                                                   ("gyro", has_gyro(self.stabilizer)),
+                                                   ("step timing", has_step_timing(self.stabilizer)),
                                                    ("foot", self.codesign == "foot")) if on]
         return f"{' + '.join(parts)} ({self.dim})"
 

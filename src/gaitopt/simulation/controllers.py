@@ -7,17 +7,121 @@ deg of joint per deg/s of rate) and adds the result to the hip and ankle command
 starting one servo delay later (the walk's perturbation delay plus the servo model's `delay_s`),
 clipped to the joint ranges.
 
+`StepTimer` is step timing (`stabilizer = "step"`, or "gyro+step" with the gyro): the walk's plan of
+steps is read from its commands (each sole's height by forward kinematics, the torso held at home),
+and when a swing foot touches the floor in the second half of its planned swing, the commands skip
+ahead to that step's planned touchdown: the robot goes on with the next step instead of driving the
+landed foot on through the rest of its swing (the phase reset of CPG and walk-engine controllers,
+here on a fixed plan). A late foot is not waited for. It reads the feet every `STABILIZER_PERIOD_S`
+and its change reaches the servos one servo delay later, as the gyro's does; it needs a contact
+switch or force sensor under each foot, which a stock KHR-3HV lacks.
+
 A controller holds what it needs for a batch of walks, built once per batch (`for_batch`), and
 has one method the rollout calls before each period: `apply(controls, alive, step, k, sensordata)`,
-which writes its correction into the command rows in place.
+which writes its correction into the command rows in place. With both, step timing writes a
+period's rows first and the gyro adds its correction to them.
 """
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
-from ..gait.space import STABILIZER_PERIOD_S, GaitSpace
+from ..gait.space import STABILIZER_PERIOD_S, GaitSpace, has_gyro, has_step_timing
+from ..robot.parameters import SIDES
 from .names import ModelIndex
+
+#: A foot is planned in its swing while its sole is at least this much higher than the other's, m.
+SWING_LIFT_M = 0.003
+#: A swing foot touches down when the floor pushes it with more than this, N (the robot weighs about 15 N).
+TOUCHDOWN_FORCE_N = 1.0
+#: The share of a planned swing after which a contact counts as its touchdown (before it: the lift-off).
+EARLY_TOUCHDOWN_SHARE = 0.5
+
+
+def planned_swings(model: mujoco.MjModel, home_key: int, index: ModelIndex, commands_rad: np.ndarray,
+                   every: int) -> list[tuple[int, int, int]]:
+    """The swings a command sequence (n_steps, nu) rad plans: (side, first row, touchdown row), side 0
+    left and 1 right (robot.parameters.SIDES), in order. Each sole's height comes from the forward
+    kinematics of the commands every `every` rows, the torso held at the `home` keyframe's pose."""
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, home_key)
+    soles = [model.site(f"{side}_sole").id for side in SIDES]
+    rows = np.arange(0, len(commands_rad), max(int(every), 1))
+    lift = np.empty(len(rows))
+    for j, row in enumerate(rows):
+        data.qpos[index.actuator_qpos] = commands_rad[row]
+        mujoco.mj_kinematics(model, data)
+        lift[j] = data.site_xpos[soles[0], 2] - data.site_xpos[soles[1], 2]  # left above right, m
+    swings = []
+    for side, swinging in ((0, lift > SWING_LIFT_M), (1, lift < -SWING_LIFT_M)):
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], swinging.astype(int), [0]])))
+        for first, end in zip(edges[::2], edges[1::2]):
+            swings.append((side, int(rows[first]), int(min(rows[end - 1] + every, len(commands_rad)))))
+    return sorted(swings, key=lambda s: s[1])
+
+
+class StepTimer:
+    """Step timing: a swing foot that lands in the second half of its planned swing moves the walk on to
+    that step's planned touchdown (see the module docstring).
+
+    `nominal` (n, n_steps, nu) rad: each walk's commands as planned; `swings`: each walk's planned swings
+    (planned_swings); `delay_steps` (n,): physics steps from a reading to the first command row it
+    reaches. `shift_steps` (n,): how far ahead of the clock each walk's plan runs now, physics steps;
+    `resets` (n,): how many touchdowns moved it.
+    """
+
+    period_s = STABILIZER_PERIOD_S
+
+    def __init__(self, index: ModelIndex, nominal: np.ndarray, swings: list, delay_steps, n_steps: int):
+        self.index = index
+        self.nominal = nominal
+        self.swings = swings
+        self.delay_steps = [int(d) for d in delay_steps]
+        self.n_steps = int(n_steps)
+        self.nu = nominal.shape[2]
+        self.shift_steps = np.zeros(len(swings), dtype=int)
+        self.resets = np.zeros(len(swings), dtype=int)
+
+    @classmethod
+    def for_batch(cls, space: GaitSpace, xs, ok, perturbations, servo_delay_s: float, timestep_s: float,
+                  index: ModelIndex, model: mujoco.MjModel, home_key: int, controls: np.ndarray,
+                  n_steps: int) -> "StepTimer | None":
+        """The step timer of a batch (`controls` its command rows, before any controller wrote them), or None
+        when the space does not time its steps or no walk has a design of its size. A walk without a
+        design (a command sequence walked directly) plans no swings and is left as it is."""
+        if not has_step_timing(space.stabilizer) or xs is None or not any(len(x) == space.dim for x in xs):
+            return None
+        nu = model.nu
+        nominal = controls[:, :, :nu].copy()
+        every = max(1, round(cls.period_s / timestep_s))
+        swings = [planned_swings(model, home_key, index, nominal[i], every) if good and len(x) == space.dim else []
+                  for i, (x, good) in enumerate(zip(xs, ok))]
+        delays = [round((p.servo_delay_s + servo_delay_s) / timestep_s) for p in perturbations]
+        return cls(index, nominal, swings, delays, n_steps)
+
+    def steps_per_period(self, timestep_s: float) -> int:
+        """Physics steps in one controller period (at least one)."""
+        return max(1, round(self.period_s / timestep_s))
+
+    def apply(self, controls: np.ndarray, alive: np.ndarray, step: int, k: int, sensordata_now: np.ndarray) -> None:
+        """Read the feet at `step`; move a walk's plan on when its swing foot has landed early, and write the
+        plan's rows, as far ahead as it now runs, into the k command rows that the reading reaches."""
+        force_n = np.abs(np.stack([self.index.columns(sensordata_now, f"{side}_foot_contact")[:, 3] for side in SIDES],
+                                  axis=1))
+        for j, i in enumerate(alive):
+            now = step + self.shift_steps[i]  # the plan's row the servos follow now
+            for side, first, touchdown in self.swings[i]:
+                if first <= now < touchdown:
+                    if now >= first + EARLY_TOUCHDOWN_SHARE * (touchdown - first) and force_n[j, side] > TOUCHDOWN_FORCE_N:
+                        self.shift_steps[i] += touchdown - now
+                        self.resets[i] += 1
+                    break
+            start = step + self.delay_steps[i]
+            if not self.shift_steps[i] or start >= self.n_steps:
+                continue
+            rows = np.arange(start, min(start + k, self.n_steps))
+            controls[i, rows, : self.nu] = self.nominal[i, np.minimum(rows + self.shift_steps[i], self.n_steps - 1)]
 
 
 class GyroStabilizer:
@@ -51,7 +155,7 @@ class GyroStabilizer:
         A walk without a design (or a command sequence walked directly) gets zero gains. The delay of
         walk i is its perturbation's `servo_delay_s` plus `servo_delay_s` (the servo model's), s.
         """
-        if space.stabilizer != "gyro" or xs is None or not any(len(x) == space.dim for x in xs):
+        if not has_gyro(space.stabilizer) or xs is None or not any(len(x) == space.dim for x in xs):
             return None
         gains = np.array([space.gyro_gains_s(x) if good and len(x) == space.dim else np.zeros(4)
                           for x, good in zip(xs, ok)])

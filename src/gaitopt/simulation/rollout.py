@@ -25,8 +25,10 @@ With a gyro stabilizer (gait.space, `stabilizer = "gyro"`) the batch steps one c
 (gait.space.STABILIZER_PERIOD_S) at a time and calls the controller (simulation.controllers,
 `GyroStabilizer.apply`) before each: the torso gyro reading at the end of the period before (plus
 the walk's gyro offset), times the walk's gains, is added to its hip and ankle commands for one
-period, starting one servo delay later (clipped to the joint ranges). The trajectory records the
-commands applied.
+period, starting one servo delay later (clipped to the joint ranges). With step timing
+(`stabilizer = "step"` or "gyro+step", `StepTimer.apply`) it reads the feet at the same rate and, when
+a swing foot has landed early, writes the rest of the plan that much sooner (before the gyro adds
+its part). The trajectory records the commands applied.
 
 The batch's state rows carry the solver's warm start, so a chunked walk is bit-identical to an
 unchunked one, and a walk gives the same numbers alone or in a batch, on any thread count.
@@ -52,7 +54,7 @@ from ..robot import load_model, robot_params
 from ..robot.foot_fields import FootFields
 from ..robot.mjcf import fixed_pose_deg
 from ..robot.parameters import FootParams, RobotParams
-from .controllers import GyroStabilizer
+from .controllers import GyroStabilizer, StepTimer
 from .metrics import tilt_deg
 from .names import ModelIndex
 from .perturbations import NOMINAL, Perturbation, model_fields, perturbed_controls, push_forces
@@ -263,11 +265,15 @@ class WalkSimulator:
         if controls.shape[2] > self.model.nu:
             spec = spec | mujoco.mjtState.mjSTATE_XFRC_APPLIED
         s = self.settings
-        controller = GyroStabilizer.for_batch(self.space, xs, ok, perturbations, self.params.servo.delay_s,
-                                              s.timestep_s, self.index, self.model.actuator_ctrlrange, self.n_steps)
+        delay_s = self.params.servo.delay_s
+        controllers = [c for c in (
+            StepTimer.for_batch(self.space, xs, ok, perturbations, delay_s, s.timestep_s, self.index, self.model,
+                                self._home_key, controls, self.n_steps),
+            GyroStabilizer.for_batch(self.space, xs, ok, perturbations, delay_s, s.timestep_s, self.index,
+                                     self.model.actuator_ctrlrange, self.n_steps)) if c is not None]
         chunk_steps = CHUNK_SAMPLES * s.steps_per_sample
-        if controller is not None:
-            chunk_steps = controller.steps_per_period(s.timestep_s)
+        if controllers:
+            chunk_steps = min(c.steps_per_period(s.timestep_s) for c in controllers)
         end_row = np.zeros(n, dtype=int)
         samples = np.zeros(n, dtype=int)
         failure = [(failures or {}).get(i, "non-finite design vector") if not good else "" for i, good in enumerate(ok)]
@@ -275,7 +281,7 @@ class WalkSimulator:
         step = 0
         while len(alive) and step < self.n_steps:
             k = min(chunk_steps, self.n_steps - step)
-            if controller is not None:
+            for controller in controllers:  # step timing writes a period's rows, then the gyro adds to them
                 controller.apply(controls, alive, step, k, records["sensordata"][-1][alive, -1])
             out = b.rollout(k, controls[alive, step : step + k], control_spec=int(spec), record=_RECORD, ids=alive)
             for name in _RECORD:

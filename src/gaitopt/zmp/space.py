@@ -38,7 +38,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..errors import check_choice
-from ..gait.space import FAMILIES, GYRO_VARIABLES, PAPER_SPACE, STABILIZERS, GaitSpace
+from ..gait.space import FAMILIES, GYRO_VARIABLES, PAPER_SPACE, STABILIZERS, GaitSpace, has_gyro, has_step_timing
 from .commands import frame_gait
 from .plan import ZmpParams, plan_walk
 
@@ -61,7 +61,8 @@ _PLANS: OrderedDict = OrderedDict()
 class ZmpSpace:
     """The ZMP walk engine's parameters as a design vector (see the module docstring)."""
 
-    #: "none" (open loop) or "gyro" (torso-rate feedback, gait.space's four gains after the engine's variables).
+    #: "none" (open loop), "gyro" (torso-rate feedback, gait.space's four gains after the engine's variables),
+    #: "step" (step timing by the feet's contacts, no variables) or "gyro+step" (gait.space.STABILIZERS).
     stabilizer: str = "none"
     #: Which family of gait.space.FAMILIES this is: always "zmp" (the table `[gait]` carries the choice).
     family: str = "zmp"
@@ -83,7 +84,7 @@ class ZmpSpace:
 
     def _variables(self) -> tuple:
         gyro = tuple((name, unit, bounds, None) for name, unit, bounds, _ in GYRO_VARIABLES)
-        return VARIABLES + (gyro if self.stabilizer == "gyro" else ())
+        return VARIABLES + (gyro if has_gyro(self.stabilizer) else ())
 
     def as_dict(self) -> dict:
         """The space as stored (run identity, problem key, params files)."""
@@ -143,7 +144,7 @@ class ZmpSpace:
         return float(np.asarray(x, dtype=float)[self.names.index("cycle_s")])
 
     def gyro_gains_s(self, x) -> np.ndarray | None:
-        if self.stabilizer != "gyro":
+        if not has_gyro(self.stabilizer):
             return None
         return np.asarray(x, dtype=float)[len(VARIABLES):len(VARIABLES) + len(GYRO_VARIABLES)]
 
@@ -165,7 +166,9 @@ class ZmpSpace:
 
     def describe(self) -> str:
         """One line naming the space, e.g. 'zmp walk engine (7)' or 'zmp walk engine + gyro (11)'."""
-        return f"zmp walk engine{' + gyro' if self.stabilizer == 'gyro' else ''} ({self.dim})"
+        parts = ["zmp walk engine"] + [name for name, on in (("gyro", has_gyro(self.stabilizer)),
+                                                            ("step timing", has_step_timing(self.stabilizer))) if on]
+        return f"{' + '.join(parts)} ({self.dim})"
 
 
 def design_space(value: dict | None):
