@@ -211,3 +211,14 @@ def test_a_walk_with_step_timing_follows_its_plan_shifted_ahead():
             shift += 1
         assert np.array_equal(applied[row], planned[min(row + shift, len(planned) - 1)]), row
     assert 0 < shift < 0.5 / timed.settings.timestep_s  # ahead of the clock, by less than half a second
+
+
+def test_export_of_a_step_timed_gait_says_the_robot_must_time_its_steps(tmp_path, capsys):
+    from gaitopt.gait.params_io import save_params
+
+    space = ZmpSpace(stabilizer="step")
+    params = save_params(tmp_path / "g.json", space.default_design(), space=space, foot="toed")
+    assert main(["export", "--params", str(params), "-o", str(tmp_path / "frames.json")]) == 0
+    err = capsys.readouterr().err
+    assert "step timing" in err and "foot contact sensors" in err
+    assert (tmp_path / "frames.json").exists()

@@ -127,7 +127,7 @@ def _frames_design(args):
 
 def cmd_export(args) -> int:
     from ..gait.params_io import gait_space_of
-    from ..gait.space import GYRO_VARIABLES
+    from ..gait.space import GYRO_VARIABLES, has_step_timing
     from ..hardware import krs
     from ..robot.foot_design import describe_foot
 
@@ -158,6 +158,10 @@ def cmd_export(args) -> int:
         print("gaitopt: warning: the frames are the gait's feed-forward commands; its gyro feedback ("
               + ", ".join(f"{n} = {g:.4f}" for n, g in zip(names, gains))
               + ") must be set in the robot's own gyro mixing", file=sys.stderr)
+    if has_step_timing(space.stabilizer):
+        print("gaitopt: warning: the frames are the plan as timed; its step timing (a swing foot that lands early "
+              "moves the frames on to that step's touchdown) needs foot contact sensors and the robot's own "
+              "controller", file=sys.stderr)
     for line in krs.speed_warnings(frames, limits):
         print(f"gaitopt: warning: {line}", file=sys.stderr)
     if designed is not None:
