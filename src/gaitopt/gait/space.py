@@ -58,6 +58,7 @@ def has_step_timing(stabilizer: str) -> bool:
     """Whether a STABILIZERS choice times the steps by the feet's contacts."""
     return "step" in stabilizer.split("+")
 
+
 #: The extra variables of each extension: name, unit, default bounds (low, high), neutral value.
 CLEARANCE_VARIABLES = (("e3", "deg", (-8.0, 8.0), 0.0), ("e4", "deg", (-5.0, 5.0), 0.0))
 CYCLE_VARIABLES = (("cycle_s", "s", (0.6, 1.6), CYCLE_S),)
