@@ -144,6 +144,19 @@ def holdout_rule_lines(results: list[dict]) -> list[str]:
     return lines
 
 
+def own_time_bullet(rows: list[dict]) -> list[str]:
+    """Issue 37's target for the search's own time (at most 20 % of the walks'), from the rows that record CPU."""
+    timed = [(r, own_share(r)) for r in rows if own_share(r) is not None]
+    if not timed:
+        return []
+    shares = [100 * v for _, v in timed]
+    runs = ", ".join(sorted({f"`{r['config']}` {r['budget']}" for r, _ in timed}))
+    spread_text = f"{shares[0]:.1f} %" if len(shares) == 1 else f"{min(shares):.1f}-{max(shares):.1f} %"
+    return [f"- The search's own time, sao's process plus the walk engine's planning, was {spread_text} of the "
+            f"walks' in the {len(timed)} run{'s' if len(timed) > 1 else ''} that record CPU seconds ({runs}; the "
+            "target: at most 20 %); CPU, not wall, so the host's load does not count."]
+
+
 def holdout_rule_bullet(results: list[dict]) -> list[str]:
     today = next((r for r in results if r["rule"] == "score"), None)
     if today is None:
@@ -184,6 +197,7 @@ def section(rows: list[dict]) -> list[str]:
             f"{min(100 - 100 * r['verified_survival_rate'] for r in engine):.0f}-"
             f"{max(100 - 100 * r['verified_survival_rate'] for r in engine):.0f} % of the draws fail the paper's "
             "own constraints (no fall, straight, upright).",
+            *own_time_bullet(rows),
             *holdout_rule_bullet(holdout_rules()),
             "",
             "```sh",
