@@ -153,7 +153,7 @@ def own_time_bullet(rows: list[dict]) -> list[str]:
     runs = ", ".join(sorted({f"`{r['config']}` {r['budget']}" for r, _ in timed}))
     spread_text = f"{shares[0]:.1f} %" if len(shares) == 1 else f"{min(shares):.1f}-{max(shares):.1f} %"
     return [f"- The search's own time, sao's process plus the walk engine's planning, was {spread_text} of the "
-            f"walks' in the {len(timed)} run{'s' if len(timed) > 1 else ''} that record CPU seconds ({runs}; the "
+            f"walks' in the {len(timed)} {'runs that record' if len(timed) > 1 else 'run that records'} CPU seconds ({runs}; the "
             "target: at most 20 %); CPU, not wall, so the host's load does not count."]
 
 
