@@ -181,13 +181,17 @@ def section(rows: list[dict]) -> list[str]:
         (f"{TARGET_FORWARD_MM:.0f} mm median perturbed Z_f", forward >= TARGET_FORWARD_MM, f"{forward:.1f} mm"))
         if not ok]
     engine = [r for r in rows if r["config"] == "zmp" and r["budget"] == DEFAULT_BUDGET]
+    gyro_held, n_gyro = median_of(rows, "zmp-gyro", "verified_feasible_rate")
+    gyro_forward, _ = median_of(rows, "zmp-gyro", "verified_forward_median_mm")
+    gyro = (f" With the gyro (`zmp-gyro`, {n_gyro} seeds, for a robot that has one) the walk engine's results hold "
+            f"on {gyro_held * 100:.0f} % at {gyro_forward:.1f} mm." if n_gyro else "")
     out = [HEADING, "",
            f"The walk engine's, so it is the default since 2026-12-23: over {n} seeds at {DEFAULT_BUDGET} walks, sao on "
            f"its seven parameters found gaits that hold on {held * 100:.0f} % (median) of 50 new draws with walking "
            f"required, at a median perturbed Z_f of {forward:.1f} mm; on Eq. 1's 16 coefficients ({n_eq1} seeds) "
-           f"{eq1 * 100:.0f} % at {eq1_forward:.1f} mm. Toed foot, sao, searched at RK4 2.5 ms, the result chosen "
-           "among the top 5 on 15 hold-out draws, judged on 50 new draws (seed 12345) at RK4 1 ms; 2026-12-23 on one "
-           "host (a verify walk 2.4-5.0 s). Median [min - max] over the seeds; every seed's row, its parameters and "
+           f"{eq1 * 100:.0f} % at {eq1_forward:.1f} mm.{gyro} Toed foot, sao, searched at RK4 2.5 ms, the result chosen "
+           "among the top 5 on 15 hold-out draws, judged on 50 new draws (seed 12345) at RK4 1 ms; 2026-12-23/24 on "
+           "one host (a verify walk 2.4-5.0 s). Median [min - max] over the seeds; every seed's row, its parameters and "
            "what broke it: [spaces.md](docs/benchmarks/spaces.md).", ""]
     out += summary_table(rows)
     out += ["",
