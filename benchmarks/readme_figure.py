@@ -34,10 +34,13 @@ ROWS = ROOT / "benchmarks" / "results" / "bench-spaces-rows.json"
 #: How each config of the comparison is drawn: label, marker, colour.
 STYLE = {
     "zmp": ("walk engine, searched (the default)", "o", "tab:blue"),
+    "zmp-gyro": ("walk engine with the gyro, searched", "D", "tab:purple"),
     "zmp-chance95": ("walk engine, chance 0.95", "s", "tab:cyan"),
     "zmp-default": ("placo's default walk, unsearched", "*", "tab:green"),
     "walking": ("Eq. 1's 16 coefficients, searched", "^", "tab:red"),
 }
+#: The budget of the runs drawn (the demo's); the budget curve's other runs are BENCHMARKS.md's.
+BUDGET = 600
 #: Issue 37's targets for the default: held on 95 % of new draws, a median perturbed Z_f of 200 mm.
 TARGET_RATE, TARGET_MM = 0.95, 200.0
 
@@ -59,7 +62,7 @@ def walk_frame(x, t_s: float, width: int, height: int, view: str):
 def holds_axes(ax, rows: dict) -> None:
     """Each run's verified median Z_f against its verified feasible rate, by config, with the targets."""
     for config, (label, marker, colour) in STYLE.items():
-        runs = [r for r in rows.values() if r["config"] == config]
+        runs = [r for key, r in rows.items() if r["config"] == config and f"-b{BUDGET}-" in key]
         if runs:
             ax.scatter([r["verified_forward_median_mm"] for r in runs], [100 * r["verified_feasible_rate"] for r in runs],
                        marker=marker, s=70 if marker != "*" else 160, color=colour, label=f"{label} ({len(runs)})")
@@ -84,7 +87,7 @@ def main() -> None:
     if not os.environ.get("MUJOCO_GL"):
         parser.error("set MUJOCO_GL (egl, or osmesa) before running: the frame is rendered offscreen")
     rows = json.loads(Path(args.rows).read_text())
-    seed0 = next(r for r in rows.values() if r["config"] == "zmp" and r["seed"] == 0)
+    seed0 = rows[f"zmp-b{BUDGET}-s0-d50"]
     frame, metrics = walk_frame(seed0["x"], args.time, 480, 480, args.view)
     fig, (left, right) = plt.subplots(1, 2, figsize=(11.0, 4.6), dpi=args.dpi, gridspec_kw={"width_ratios": [1.0, 1.3]})
     left.imshow(frame)
