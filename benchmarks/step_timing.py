@@ -9,7 +9,8 @@ Z_f and slip, and what broke. The second question is `robust.py --configs zmp-st
 
     .venv/bin/python benchmarks/step_timing.py --seeds 0 2
 
-Each (seed, stabilizer) is kept in `--out` (step-SEED-STABILIZER.json), so a stopped call loses one.
+Each (seed, stabilizer) is kept in `--out` (step-SEED-STABILIZER-dDRAWS.json), so a stopped call loses
+one; benchmarks/results/step-timing.json holds those of the runs reported (docs/spaces.md).
 """
 
 from __future__ import annotations
