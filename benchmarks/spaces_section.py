@@ -144,6 +144,24 @@ def holdout_rule_lines(results: list[dict]) -> list[str]:
     return lines
 
 
+def budget_curve_bullet(rows: list[dict], config: str = "zmp") -> list[str]:
+    """Issue 37's budget curve: the config's held share and perturbed Z_f by budget, on the seeds every budget has."""
+    runs = [r for r in rows if r["config"] == config]
+    budgets = sorted({r["budget"] for r in runs})
+    if len(budgets) < 2:
+        return []
+    seeds = sorted(set.intersection(*({r["seed"] for r in runs if r["budget"] == b} for b in budgets)))
+    if not seeds:
+        return []
+    parts = []
+    for b in budgets:
+        rs = [r for r in runs if r["budget"] == b and r["seed"] in seeds]
+        parts.append(f"{b} walks {spread([r['verified_feasible_rate'] for r in rs], 100, '.0f')} % held at "
+                     f"{spread([r['verified_forward_median_mm'] for r in rs])} mm")
+    return [f"- The budget curve (`{config}`, seeds {', '.join(map(str, seeds))}, the ones every budget has): "
+            + "; ".join(parts) + ". Still to run: 2400 walks." * (2400 not in budgets)]
+
+
 def own_time_bullet(rows: list[dict]) -> list[str]:
     """Issue 37's target for the search's own time (at most 20 % of the walks'), from the rows that record CPU."""
     timed = [(r, own_share(r)) for r in rows if own_share(r) is not None]
@@ -201,6 +219,7 @@ def section(rows: list[dict]) -> list[str]:
             f"{min(100 - 100 * r['verified_survival_rate'] for r in engine):.0f}-"
             f"{max(100 - 100 * r['verified_survival_rate'] for r in engine):.0f} % of the draws fail the paper's "
             "own constraints (no fall, straight, upright).",
+            *budget_curve_bullet(rows),
             *own_time_bullet(rows),
             *holdout_rule_bullet(holdout_rules()),
             "",
@@ -254,8 +273,9 @@ def wrap(lines: list[str], width: int = 115) -> str:
             out.append(line)
         else:
             indent = "  " if line.startswith("- ") else ""
-            out.extend(textwrap.wrap(line, width, subsequent_indent=indent, break_on_hyphens=False,
-                                     break_long_words=False))
+            keep = line.replace(" - ", "\u00a0-\u00a0")  # never break a range: a line starting "- " is a list item
+            out.extend(part.replace("\u00a0", " ") for part in textwrap.wrap(
+                keep, width, subsequent_indent=indent, break_on_hyphens=False, break_long_words=False))
     return "\n".join(out) + "\n"
 
 
