@@ -71,7 +71,9 @@ def holds_axes(ax, rows: dict) -> None:
     ax.set_xlabel("median Z_f under 50 new perturbations, mm")
     ax.set_ylabel("held with walking required, % of the 50")
     ax.set_ylim(0, 100)
-    ax.set_xlim(0, 260)
+    drawn = [r["verified_forward_median_mm"] for key, r in rows.items() if f"-b{BUDGET}-" in key
+             and r["config"] in STYLE]
+    ax.set_xlim(0, max(260.0, 1.08 * max(drawn, default=0.0)))  # every run on the page
     ax.legend(fontsize=8, loc="upper left")
     ax.grid(alpha=0.3)
 
