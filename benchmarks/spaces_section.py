@@ -209,7 +209,7 @@ def section(rows: list[dict]) -> list[str]:
            f"required, at a median perturbed Z_f of {forward:.1f} mm; on Eq. 1's 16 coefficients ({n_eq1} seeds) "
            f"{eq1 * 100:.0f} % at {eq1_forward:.1f} mm.{gyro} Toed foot, sao, searched at RK4 2.5 ms, the result chosen "
            "among the top 5 on 15 hold-out draws, judged on 50 new draws (seed 12345) at RK4 1 ms; 2026-12-23/24 on "
-           "one host (a verify walk 2.4-5.0 s). Median [min - max] over the seeds; every seed's row, its parameters and "
+           "one host (a verify walk 2.4-2.6 s idle). Median [min - max] over the seeds; every seed's row, its parameters and "
            "what broke it: [spaces.md](docs/benchmarks/spaces.md).", ""]
     out += summary_table(rows)
     out += ["",
