@@ -9,6 +9,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import numpy as np
+
 from gaitopt.config import load_config, to_dict
 from gaitopt.executors import make_executor
 from gaitopt.executors.cores import available_cores
@@ -39,6 +41,19 @@ def cpu_s(who: int = resource.RUSAGE_SELF) -> float:
     (RUSAGE_CHILDREN): a machine's load slows the wall clock, not these."""
     usage = resource.getrusage(who)
     return usage.ru_utime + usage.ru_stime
+
+
+def verify_draw_walks(judged, x, draws: int, threads: int) -> list[dict]:
+    """x walked on the first `draws` of verify's perturbations (its seed, VERIFY_SEED) under `judged` (a
+    problem at the verify setting, scored as a single walk): the walks `gaitopt verify` judges, scored."""
+    from gaitopt.simulation.perturbations import draw_perturbations
+    from gaitopt.verify import VERIFY_SEED
+
+    judged = judged.single_walk()
+    sim = judged.simulator()
+    perturbations = draw_perturbations(draws, sim.model.nbody, sim.model.nu, VERIFY_SEED)
+    return judged.score_walks(sim.walk_batch([np.asarray(x, dtype=float)] * draws, nthread=threads,
+                                             perturbations=perturbations))
 
 
 def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, workers, draws: int) -> dict:

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _runs import spread
+from _runs import spread, verify_draw_walks
 from robust import CONFIGS
 
 #: What each rule asks of the hold-out walks (nominal + 15 draws) beyond today's chance 0.8.
@@ -46,17 +46,12 @@ def verified(directory: Path, config: str, seed: int, budget: int, draws: int, t
     if row is not None and row["x"] == candidate["x"]:
         return {"feasible_rate": row["verified_feasible_rate"], "forward_median_mm": row["verified_forward_median_mm"]}
     from gaitopt.config import load_config
-    from gaitopt.simulation.perturbations import draw_perturbations
-    from gaitopt.verify import VERIFY_SEED
 
     cache = directory / f"holdout-rule-{candidate['seq']}-d{draws}.json"
     if cache.exists():
         return json.loads(cache.read_text())
-    judged = load_config(None, {**CONFIGS[config], "budget": budget, "seed": seed}).problem("verify").single_walk()
-    sim = judged.simulator()
-    perturbations = draw_perturbations(draws, sim.model.nbody, sim.model.nu, VERIFY_SEED)
-    walks = judged.score_walks(sim.walk_batch([np.asarray(candidate["x"])] * draws, nthread=threads,
-                                              perturbations=perturbations))
+    judged = load_config(None, {**CONFIGS[config], "budget": budget, "seed": seed}).problem("verify")
+    walks = verify_draw_walks(judged, candidate["x"], draws, threads)
     out = {"feasible_rate": float(np.mean([w["feasible"] for w in walks])),
            "forward_median_mm": float(np.median([w["forward_mm"] for w in walks]))}
     cache.write_text(json.dumps(out))

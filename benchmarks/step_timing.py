@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+from _runs import verify_draw_walks
 from gaitopt.config import load_config
-from gaitopt.simulation.perturbations import draw_perturbations
-from gaitopt.verify import VERIFY_SEED, violated
+from gaitopt.verify import violated
 
 ROWS = Path(__file__).resolve().parent / "results" / "bench-spaces-rows.json"
 
@@ -33,11 +33,8 @@ def walk(seed: int, stabilizer: str, draws: int, threads: int) -> dict:
     """The `zmp` row's design of `seed`, walked with `stabilizer` on verify's draws: a JSON-ready summary."""
     x = np.asarray(json.loads(ROWS.read_text())[f"zmp-b600-s{seed}-d50"]["x"])
     judged = load_config(None, {"gait.family": "zmp", "gait.stabilizer": stabilizer}).problem("verify").single_walk()
-    sim = judged.simulator()
-    nominal = judged.score_walks([sim.walk(x)])[0]
-    walks = judged.score_walks(sim.walk_batch([x] * draws, nthread=threads,
-                                              perturbations=draw_perturbations(draws, sim.model.nbody, sim.model.nu,
-                                                                               VERIFY_SEED)))
+    nominal = judged.score_walks([judged.simulator().walk(x)])[0]
+    walks = verify_draw_walks(judged, x, draws, threads)
     return {"seed": seed, "stabilizer": stabilizer, "nominal_forward_mm": nominal["forward_mm"],
             "nominal_slip_mm": nominal["slip_mm"], "nominal_feasible": bool(nominal["feasible"]),
             "feasible_rate": float(np.mean([w["feasible"] for w in walks])),
