@@ -20,6 +20,11 @@ ROOT = Path(__file__).resolve().parent.parent
 ROWS = ROOT / "benchmarks" / "results" / "bench-spaces-rows.json"
 BENCHMARKS = ROOT / "BENCHMARKS.md"
 PER_SEED = ROOT / "docs" / "benchmarks" / "spaces.md"
+#: The front of every run: share held against median perturbed Z_f, with the targets (spaces.md shows it).
+FRONT = ROOT / "docs" / "benchmarks" / "spaces-front.png"
+#: Issue 37's hand-set walk (three of placo's parameters changed by hand): its figures as the issue gives them,
+#: measured on verify seed 7331 (the rows use 12345), so a reference point, not a row.
+HAND_SET_HELD, HAND_SET_FORWARD_MM = 0.94, 172.8
 #: benchmarks/holdout_rule.py's results: how the result is chosen among a run's top 5 candidates.
 HOLDOUT_RULES = ROOT / "benchmarks" / "results" / "holdout-rule.json"
 HEADING = "## Which design space holds: Eq. 1's coefficients or the ZMP walk engine's parameters?"
@@ -244,6 +249,10 @@ def per_seed_page(rows: list[dict]) -> list[str]:
            "(its wall time inside the walkers), over the walkers' CPU less that planning (benchmarks/_runs.py; rows "
            "from 2026-12-24 on).", ""]
     out += per_seed_table(rows)
+    out += ["", f"![held against distance, every run]({FRONT.name})", "",
+            "The front: no run reaches the targets' corner (green, past both dashed lines). Among these runs, those that "
+            "walk further do not hold less often, so the held share is not being traded for distance; the configs sit "
+            "apart, the seeds of one config spread along both axes.", ""]
     out += ["", "The walk engine's results (" + ", ".join(ENGINE_NAMES) + "):", ""]
     for r in rows:
         if r["config"].startswith("zmp") and r["config"] != "zmp-default":
@@ -266,6 +275,38 @@ def per_seed_page(rows: list[dict]) -> list[str]:
     return out
 
 
+def front_figure(rows: list[dict], path: Path = FRONT) -> None:
+    """Every run as a point, median perturbed Z_f (mm) against the share held with walking required, a marker per
+    config and budget, the targets' corner shaded: the front the issue asks to see where a target is not met."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9.0, 4.8), dpi=110)
+    ax.axvline(TARGET_FORWARD_MM, color="0.5", ls="--", lw=0.8, zorder=1)
+    ax.axhline(100 * TARGET_HELD, color="0.5", ls="--", lw=0.8, zorder=1)
+    ax.fill_between([TARGET_FORWARD_MM, 320], 100 * TARGET_HELD, 101, color="#c9e8c9", zorder=0,
+                    label=f"issue 37's target: >= {TARGET_HELD * 100:.0f} % held, >= {TARGET_FORWARD_MM:.0f} mm")
+    markers = "osD^vP*Xh"
+    for k, (config, budget, rs) in enumerate(groups(rows)):
+        ax.scatter([r["verified_forward_median_mm"] or 0.0 for r in rs], [100 * r["verified_feasible_rate"] for r in rs],
+                   marker=markers[k % len(markers)], s=36, alpha=0.8, zorder=3,
+                   label=f"{config}" + (f", {budget} walks" if config != "zmp-default" else "") + f" ({len(rs)})")
+    ax.scatter([HAND_SET_FORWARD_MM], [100 * HAND_SET_HELD], marker="*", s=140, facecolors="none", edgecolors="k",
+               zorder=4, label="the issue's hand-set walk (verify seed 7331)")
+    ax.set_xlim(0, 320)
+    ax.set_ylim(-3, 101)
+    ax.set_xlabel("median perturbed Z_f over 50 new draws, mm")
+    ax.set_ylabel("share held with walking required, %")
+    ax.set_title("Every run of the comparison: held against distance (one point a seed)", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def wrap(lines: list[str], width: int = 115) -> str:
     out = []
     for line in lines:
@@ -285,6 +326,7 @@ def main() -> None:
     start, end = text.index(HEADING), text.index(NEXT_HEADING)
     BENCHMARKS.write_text(text[:start] + wrap(section(rows)) + text[end:])
     PER_SEED.write_text(wrap(per_seed_page(rows)))
+    front_figure(rows)
     print(wrap(section(rows)))
 
 
