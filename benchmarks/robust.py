@@ -138,6 +138,7 @@ CONFIGS = {
     "zmp-gyro": {"gait.family": "zmp", "gait.stabilizer": "gyro"},
     "zmp-step": {"gait.family": "zmp", "gait.stabilizer": "step"},
     "zmp-gyro-step": {"gait.family": "zmp", "gait.stabilizer": "gyro+step"},
+    "zmp-heading": {"gait.family": "zmp", "gait.stabilizer": "gyro+heading"},
     "zmp-default": {"gait.family": "zmp"},
     "zmp-chance95": {"gait.family": "zmp", "robust.chance": 0.95},
     "zmp-flat": {"gait.family": "zmp", "foot": "flat"},

@@ -39,6 +39,7 @@ LABELS = {
     "zmp-gyro": "the walk engine with the gyro's four gains",
     "zmp-step": "the walk engine with step timing",
     "zmp-gyro-step": "the walk engine with the gyro and step timing",
+    "zmp-heading": "the walk engine with the gyro and heading hold",
     "zmp-chance95": "the walk engine, chance constraint 0.95",
     "zmp-flat": "the walk engine on the flat sole",
     "walking": "Eq. 1's 16 coefficients, searched (the default before)",

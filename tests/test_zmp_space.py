@@ -10,7 +10,7 @@ import pytest
 
 from gaitopt.cli.main import main
 from gaitopt.problem.problem import GaitProblem, WalkingConstraints
-from gaitopt.simulation.perturbations import draw_perturbations, only_factor
+from gaitopt.simulation.perturbations import Perturbation, draw_perturbations, only_factor
 
 pytest.importorskip("placo", reason="placo (the `zmp` extra) not installed")
 
@@ -222,3 +222,60 @@ def test_export_of_a_step_timed_gait_says_the_robot_must_time_its_steps(tmp_path
     err = capsys.readouterr().err
     assert "step timing" in err and "foot contact sensors" in err
     assert (tmp_path / "frames.json").exists()
+
+
+def test_heading_hold_turns_the_knees_apart_by_the_heading_reckoned_from_the_yaw_rate():
+    """Heading hold averages the yaw rate of the first 0.2 s as the gyro's offset, then integrates the rest into
+    the heading and adds +- half of gain x heading to the left and right knee, one servo delay later."""
+    from gaitopt.simulation.controllers import CALIBRATION_S, HeadingHold
+
+    sim = GaitProblem(space=ZmpSpace(stabilizer="gyro+heading")).simulator()
+    n_steps, nu, delay, k = 600, sim.model.nu, 5, 10
+    low, high = sim.model.actuator_ctrlrange[:, 0], sim.model.actuator_ctrlrange[:, 1]
+    hold = HeadingHold(sim.index, [1.5], [delay], [(0.0, 0.0, 2.0)], low, high, n_steps)  # offset 2 deg/s on yaw
+    controls = np.zeros((1, n_steps, nu))
+    sensors = np.zeros((1, sim.model.nsensordata))
+    yaw_column = sim.index.sensor["torso_gyro"].start + 2
+    calibration = round(CALIBRATION_S / hold.period_s)
+    for call in range(calibration):  # standing still: the reading is the offset alone
+        hold.apply(controls, np.array([0]), call * k, k, sensors)
+    assert hold.offset_deg_s[0] == pytest.approx(2.0) and not controls.any()
+    sensors[0, yaw_column] = np.radians(10.0)  # turning left at 10 deg/s (the reading: 12 deg/s)
+    for call in range(calibration, calibration + 10):
+        hold.apply(controls, np.array([0]), call * k, k, sensors)
+    assert hold.heading_deg[0] == pytest.approx(1.0)  # 10 deg/s for 0.1 s
+    first = (calibration + 9) * k + delay  # the rows the last reading reaches
+    knees = sim.index.leg_actuators.reshape(2, 5)[:, 2]
+    np.testing.assert_allclose(np.degrees(controls[0, first:first + k][:, knees]), [[0.75, -0.75]] * k)
+    np.testing.assert_allclose(np.degrees(controls[0, first - k:first][:, knees]), [[0.675, -0.675]] * k)
+    assert not np.delete(controls, knees, axis=2).any() and not controls[0, :calibration * k + delay].any()
+
+
+def test_heading_hold_takes_back_the_turn_a_knee_trim_makes():
+    """A 1 deg trim on the right knee turns the walk engine's default walk; heading hold of a negative gain turns
+    it less, of a positive gain more; at gain 0 the walk is the gyro's to the bit."""
+    space = ZmpSpace(stabilizer="gyro+heading")
+    assert space.dim == 12 and space.describe() == "zmp walk engine + gyro + heading (12)"
+    held = GaitProblem(space=space).simulator()
+    x = ZmpSpace().default_design()
+    plain = GaitProblem(space=ZmpSpace(stabilizer="gyro")).simulator().walk(np.concatenate([x, np.zeros(4)]))
+    assert np.array_equal(held.walk(np.concatenate([x, np.zeros(5)])).qpos, plain.qpos)
+    trim = np.zeros(held.model.nu)
+    trim[held.index.leg_actuators.reshape(2, 5)[1, 2]] = 1.0
+    trimmed = Perturbation(trim_deg=tuple(trim))
+    walks = held.walk_batch([np.concatenate([x, np.zeros(4), [gain]]) for gain in (0.0, -1.0, 1.0)],
+                            perturbations=[trimmed] * 3)
+    turned = [abs(w.heading_deg()[-1] - w.heading_deg()[0]) for w in walks]
+    assert turned[1] < 0.5 * turned[0] and turned[2] > 2 * turned[0], turned
+
+
+def test_export_of_a_heading_held_gait_names_its_gain_and_the_yaw_rate_gyro_it_needs(tmp_path, capsys):
+    from gaitopt.gait.params_io import save_params
+
+    space = ZmpSpace(stabilizer="gyro+heading")
+    x = space.default_design()
+    x[-1] = -0.8
+    params = save_params(tmp_path / "g.json", x, space=space, foot="toed")
+    assert main(["export", "--params", str(params), "-o", str(tmp_path / "frames.json")]) == 0
+    err = capsys.readouterr().err
+    assert "heading_knee = -0.800 deg/deg" in err and "yaw-rate gyro" in err and "gyro_roll_ankle_s" in err

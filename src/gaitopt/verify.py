@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from .executors.cores import available_cores
-from .gait.space import has_gyro
+from .gait.space import reads_gyro
 from .problem.problem import (CONSTRAINT_LABELS, PAPER_CONSTRAINTS, PAPER_FORWARD_MM, WALKING_CONSTRAINTS,
                               GaitProblem, com_height_min_mm)
 from .problem.ranking import rank_key, ranked
@@ -125,7 +125,7 @@ def largest_push_survived(problem: GaitProblem, x: np.ndarray, tick=None) -> flo
 
 def factors_for(problem: GaitProblem) -> tuple[str, ...]:
     """The perturbation factors that can act on the problem's gaits (an open-loop gait reads no gyro)."""
-    return tuple(f for f in FACTORS if f != "gyro" or has_gyro(problem.space.stabilizer))
+    return tuple(f for f in FACTORS if f != "gyro" or reads_gyro(problem.space.stabilizer))
 
 
 def violated(problem: GaitProblem, walks) -> list[list[str]]:

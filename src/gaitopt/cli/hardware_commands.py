@@ -158,6 +158,11 @@ def cmd_export(args) -> int:
         print("gaitopt: warning: the frames are the gait's feed-forward commands; its gyro feedback ("
               + ", ".join(f"{n} = {g:.4f}" for n, g in zip(names, gains))
               + ") must be set in the robot's own gyro mixing", file=sys.stderr)
+    heading = space.heading_gain(x)
+    if heading is not None:
+        print(f"gaitopt: warning: the frames hold no heading hold (heading_knee = {heading:.3f} deg/deg: the knees "
+              "moved apart by that times the heading turned): it needs a yaw-rate gyro and the robot's own "
+              "controller", file=sys.stderr)
     if has_step_timing(space.stabilizer):
         print("gaitopt: warning: the frames are the plan as timed; its step timing (a swing foot that lands early "
               "moves the frames on to that step's touchdown) needs foot contact sensors and the robot's own "

@@ -153,6 +153,9 @@ class FrameGait:
     def gyro_gains_s(self, x):
         return None
 
+    def heading_gain(self, x):
+        return None
+
     def cycle_s(self, x=None) -> float:
         """The gait cycle the frames were made with, s (the CoM-sine metric's step frequency)."""
         return self.cycle

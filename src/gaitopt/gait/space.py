@@ -38,8 +38,10 @@ from .functions import CYCLE_S, LEG_COMMAND_NAMES, PARAMETER_NAMES, leg_commands
 
 #: The walk's feedback: none (open loop), the gyro stabilizer (four gains as design variables), step timing
 #: (simulation.controllers.StepTimer: a swing foot that lands early moves the walk on to its touchdown; no
-#: design variables), or both ("gyro+step").
-STABILIZERS = ("none", "gyro", "step", "gyro+step")
+#: design variables), both ("gyro+step"), or the gyro with heading hold ("gyro+heading":
+#: simulation.controllers.HeadingHold, the heading integrated from the gyro's yaw rate turns the knees
+#: apart; one gain more).
+STABILIZERS = ("none", "gyro", "step", "gyro+step", "gyro+heading")
 #: The design spaces: the paper's Eq. 1 coefficients (this module) or the ZMP walk engine's parameters (zmp.space).
 FAMILIES = ("paper", "zmp")
 #: What besides the gait a design vector may design: nothing (the paper) or the toed foot.
@@ -59,6 +61,16 @@ def has_step_timing(stabilizer: str) -> bool:
     return "step" in stabilizer.split("+")
 
 
+def has_heading(stabilizer: str) -> bool:
+    """Whether a STABILIZERS choice holds the heading (its gain is a design variable)."""
+    return "heading" in stabilizer.split("+")
+
+
+def reads_gyro(stabilizer: str) -> bool:
+    """Whether a STABILIZERS choice reads the torso gyro (so the gyro's offset perturbs it)."""
+    return has_gyro(stabilizer) or has_heading(stabilizer)
+
+
 #: The extra variables of each extension: name, unit, default bounds (low, high), neutral value.
 CLEARANCE_VARIABLES = (("e3", "deg", (-8.0, 8.0), 0.0), ("e4", "deg", (-5.0, 5.0), 0.0))
 CYCLE_VARIABLES = (("cycle_s", "s", (0.6, 1.6), CYCLE_S),)
@@ -69,6 +81,10 @@ GYRO_VARIABLES = (
     ("gyro_roll_hip_s", "s", (-0.05, 0.05), 0.0),
     ("gyro_roll_ankle_s", "s", (-0.05, 0.05), 0.0),
 )
+#: Heading hold's gain: knee apart (deg, the left knee + half, the right knee - half) per deg of heading turned
+#: (left positive) since the walk began. A 1 deg trim on one knee turns a walk engine's walk by 4-6 deg
+#: (zmp seed 0, the verify setting), so a gain near 1 is the scale; its sign is the search's.
+HEADING_VARIABLES = (("heading_knee", "deg/deg", (-2.0, 2.0), 0.0),)
 
 
 @dataclass(frozen=True)
@@ -107,6 +123,7 @@ class GaitSpace:
     def _extras(self) -> tuple:
         return ((CLEARANCE_VARIABLES if self.clearance else ()) + (CYCLE_VARIABLES if self.free_cycle else ())
                 + (GYRO_VARIABLES if has_gyro(self.stabilizer) else ())
+                + (HEADING_VARIABLES if has_heading(self.stabilizer) else ())
                 + (FOOT_VARIABLES if self.codesign == "foot" else ()))
 
     def as_dict(self) -> dict:
@@ -178,6 +195,12 @@ class GaitSpace:
             return None
         return np.array([self.value(x, v[0], 0.0) for v in GYRO_VARIABLES])
 
+    def heading_gain(self, x: np.ndarray) -> float | None:
+        """Heading hold's gain of x (HEADING_VARIABLES), deg of knee per deg of heading; None without it."""
+        if not has_heading(self.stabilizer):
+            return None
+        return self.value(x, HEADING_VARIABLES[0][0], 0.0)
+
     def leg_commands_deg(self, x: np.ndarray, t: np.ndarray, join_s: float) -> np.ndarray:
         """The feed-forward leg commands of x at times t (len(t), 10), deg (gait.LEG_COMMAND_NAMES order)."""
         return leg_commands(self.coefficients(x), t, join_s, self.cycle_s(x))
@@ -220,6 +243,7 @@ class GaitSpace:
         parts = ["paper"] + [name for name, on in (("clearance", self.clearance), ("cycle", self.free_cycle),
                                                    ("gyro", has_gyro(self.stabilizer)),
                                                    ("step timing", has_step_timing(self.stabilizer)),
+                                                   ("heading", has_heading(self.stabilizer)),
                                                    ("foot", self.codesign == "foot")) if on]
         return f"{' + '.join(parts)} ({self.dim})"
 

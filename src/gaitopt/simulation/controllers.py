@@ -16,6 +16,13 @@ here on a fixed plan). A late foot is not waited for. It reads the feet every `S
 and its change reaches the servos one servo delay later, as the gyro's does; it needs a contact
 switch or force sensor under each foot, which a stock KHR-3HV lacks.
 
+`HeadingHold` is heading hold (`stabilizer = "gyro+heading"`): a robot without a hip yaw joint cannot
+turn its feet, but it turns when one knee bends more than the other (a 1 deg trim on one knee turns
+a walk engine's walk by 4-6 deg), so heading hold integrates the gyro's yaw rate into the heading
+turned since the walk began and moves the knees apart by the walk's gain times it. The gyro's offset
+is taken out as a robot does before it walks: the readings of the first `CALIBRATION_S` (the robot
+crouching in place, hardly turning) are averaged and that average is subtracted from every later one.
+
 A controller holds what it needs for a batch of walks, built once per batch (`for_batch`), and
 has one method the rollout calls before each period: `apply(controls, alive, step, k, sensordata)`,
 which writes its correction into the command rows in place. With both, step timing writes a
@@ -27,7 +34,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..gait.space import STABILIZER_PERIOD_S, GaitSpace, has_gyro, has_step_timing
+from ..gait.space import STABILIZER_PERIOD_S, GaitSpace, has_gyro, has_heading, has_step_timing
 from ..robot.parameters import SIDES
 from .names import ModelIndex
 
@@ -37,6 +44,9 @@ SWING_LIFT_M = 0.003
 TOUCHDOWN_FORCE_N = 1.0
 #: The share of a planned swing after which a contact counts as its touchdown (before it: the lift-off).
 EARLY_TOUCHDOWN_SHARE = 0.5
+#: Heading hold averages the gyro's yaw rate over the walk's first this many seconds as its offset, s
+#: (within the crouch from `home`, which turns the torso by less than 0.01 deg on the nominal walk).
+CALIBRATION_S = 0.2
 
 
 def planned_swings(model: mujoco.MjModel, home_key: int, index: ModelIndex, commands_rad: np.ndarray,
@@ -196,3 +206,67 @@ class GyroStabilizer:
             rows = slice(first, min(first + k, self.n_steps))
             controls[i, rows, : self.nu] = np.clip(controls[i, rows, : self.nu] + np.radians(delta_deg[j]),
                                                    self.ctrl_low, self.ctrl_high)
+
+
+class HeadingHold:
+    """Heading hold: the gyro's yaw rate, less its offset as calibrated, integrated into the heading (deg,
+    left positive) and fed to the knees apart, per walk (see the module docstring).
+
+    `gain` (n,): deg of knee per deg of heading (the left knee gets + half of gain x heading, the right
+    knee - half). `delay_steps`, `bias_deg_s` as GyroStabilizer's. `heading_deg` (n,): each walk's
+    heading as the controller reckons it now; `offset_deg_s` (n,): its calibrated yaw-rate offset.
+    """
+
+    period_s = STABILIZER_PERIOD_S
+
+    def __init__(self, index: ModelIndex, gain, delay_steps, bias_deg_s, ctrl_low: np.ndarray, ctrl_high: np.ndarray,
+                 n_steps: int):
+        self.index = index
+        self.gain = np.asarray(gain, dtype=float)
+        self.delay_steps = [int(d) for d in delay_steps]
+        self.bias_deg_s = list(bias_deg_s)
+        self.ctrl_low, self.ctrl_high = ctrl_low, ctrl_high
+        self.n_steps = int(n_steps)
+        self.nu = len(ctrl_low)
+        n = len(self.gain)
+        self.heading_deg = np.zeros(n)
+        self.offset_deg_s = np.zeros(n)
+        self._calibrated = np.zeros(n, dtype=int)  # readings averaged so far
+
+    @classmethod
+    def for_batch(cls, space: GaitSpace, xs, ok, perturbations, servo_delay_s: float, timestep_s: float,
+                  index: ModelIndex, ctrl_range: np.ndarray, n_steps: int) -> "HeadingHold | None":
+        """Heading hold of a batch, or None when the space does not hold its heading or no walk has a design
+        of its size (a walk without one gets gain 0)."""
+        if not has_heading(space.stabilizer) or xs is None or not any(len(x) == space.dim for x in xs):
+            return None
+        gain = [space.heading_gain(x) if good and len(x) == space.dim else 0.0 for x, good in zip(xs, ok)]
+        delays = [round((p.servo_delay_s + servo_delay_s) / timestep_s) for p in perturbations]
+        return cls(index, gain, delays, [p.gyro_bias_deg_s for p in perturbations], ctrl_range[:, 0],
+                   ctrl_range[:, 1], n_steps)
+
+    def steps_per_period(self, timestep_s: float) -> int:
+        """Physics steps in one controller period (at least one)."""
+        return max(1, round(self.period_s / timestep_s))
+
+    def apply(self, controls: np.ndarray, alive: np.ndarray, step: int, k: int, sensordata_now: np.ndarray) -> None:
+        """Take the yaw rate at `step` into each walk's calibration or heading, and add the knees' correction
+        to the command rows it reaches (in place, one servo delay later, clipped to the joint ranges)."""
+        yaw_deg_s = np.degrees(self.index.columns(sensordata_now, "torso_gyro")[:, 2])
+        calibration = max(1, round(CALIBRATION_S / self.period_s))
+        knees = self.index.leg_actuators.reshape(2, 5)[:, 2]  # left, right knee pitch
+        for j, i in enumerate(alive):
+            rate = yaw_deg_s[j] + (self.bias_deg_s[i][2] if self.bias_deg_s[i] else 0.0)
+            if self._calibrated[i] < calibration:
+                self.offset_deg_s[i] += (rate - self.offset_deg_s[i]) / (self._calibrated[i] + 1)
+                self._calibrated[i] += 1
+                continue
+            self.heading_deg[i] += (rate - self.offset_deg_s[i]) * self.period_s
+            first = step + self.delay_steps[i]
+            if first >= self.n_steps or not self.gain[i]:
+                continue
+            half_rad = np.radians(0.5 * self.gain[i] * self.heading_deg[i])
+            rows = slice(first, min(first + k, self.n_steps))
+            delta = np.zeros(self.nu)
+            delta[knees] = (half_rad, -half_rad)
+            controls[i, rows, : self.nu] = np.clip(controls[i, rows, : self.nu] + delta, self.ctrl_low, self.ctrl_high)

@@ -28,7 +28,8 @@ the walk's gyro offset), times the walk's gains, is added to its hip and ankle c
 period, starting one servo delay later (clipped to the joint ranges). With step timing
 (`stabilizer = "step"` or "gyro+step", `StepTimer.apply`) it reads the feet at the same rate and, when
 a swing foot has landed early, writes the rest of the plan that much sooner (before the gyro adds
-its part). The trajectory records the commands applied.
+its part). Heading hold (`stabilizer = "gyro+heading"`, `HeadingHold.apply`) adds its knees' part last.
+The trajectory records the commands applied.
 
 The batch's state rows carry the solver's warm start, so a chunked walk is bit-identical to an
 unchunked one, and a walk gives the same numbers alone or in a batch, on any thread count.
@@ -54,7 +55,7 @@ from ..robot import load_model, robot_params
 from ..robot.foot_fields import FootFields
 from ..robot.mjcf import fixed_pose_deg
 from ..robot.parameters import FootParams, RobotParams
-from .controllers import GyroStabilizer, StepTimer
+from .controllers import GyroStabilizer, HeadingHold, StepTimer
 from .metrics import tilt_deg
 from .names import ModelIndex
 from .perturbations import NOMINAL, Perturbation, model_fields, perturbed_controls, push_forces
@@ -270,7 +271,9 @@ class WalkSimulator:
             StepTimer.for_batch(self.space, xs, ok, perturbations, delay_s, s.timestep_s, self.index, self.model,
                                 self._home_key, controls, self.n_steps),
             GyroStabilizer.for_batch(self.space, xs, ok, perturbations, delay_s, s.timestep_s, self.index,
-                                     self.model.actuator_ctrlrange, self.n_steps)) if c is not None]
+                                     self.model.actuator_ctrlrange, self.n_steps),
+            HeadingHold.for_batch(self.space, xs, ok, perturbations, delay_s, s.timestep_s, self.index,
+                                  self.model.actuator_ctrlrange, self.n_steps)) if c is not None]
         chunk_steps = CHUNK_SAMPLES * s.steps_per_sample
         if controllers:
             chunk_steps = min(c.steps_per_period(s.timestep_s) for c in controllers)
@@ -281,7 +284,7 @@ class WalkSimulator:
         step = 0
         while len(alive) and step < self.n_steps:
             k = min(chunk_steps, self.n_steps - step)
-            for controller in controllers:  # step timing writes a period's rows, then the gyro adds to them
+            for controller in controllers:  # step timing writes a period's rows, then the gyro and heading hold add
                 controller.apply(controls, alive, step, k, records["sensordata"][-1][alive, -1])
             out = b.rollout(k, controls[alive, step : step + k], control_spec=int(spec), record=_RECORD, ids=alive)
             for name in _RECORD:

@@ -12,8 +12,9 @@ and walks it as it does the paper's 16 coefficients. A design vector is, in this
     double_support  -    share of a step in double support (ZmpParams.double_support_share)
     trunk_pitch_deg deg  trunk pitch, forward positive   (ZmpParams.trunk_pitch_deg)
 
-and, with `stabilizer = "gyro"`, the four gyro gains of gait.space (s) after them. The walk
-takes as many steps as fit (ZmpParams.steps = 0). A design is planned (`plan`, zmp.plan.plan_walk:
+and, with `stabilizer = "gyro"`, the four gyro gains of gait.space (s) after them (with "gyro+heading",
+heading hold's gain, deg/deg, after those). The walk takes as many steps as fit (ZmpParams.steps = 0).
+A design is planned (`plan`, zmp.plan.plan_walk:
 placo's footsteps, LIPM pattern and whole-body IK, about 0.2 s) in the process that walks it,
 once per design and foot (kept in `_PLANS`), and its frames are walked as a joint-frames gait
 (gait.frames.FrameGait), exactly as `gaitopt zmp` walks them: a design of the default
@@ -38,7 +39,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..errors import check_choice
-from ..gait.space import FAMILIES, GYRO_VARIABLES, PAPER_SPACE, STABILIZERS, GaitSpace, has_gyro, has_step_timing
+from ..gait.space import (FAMILIES, GYRO_VARIABLES, HEADING_VARIABLES, PAPER_SPACE, STABILIZERS, GaitSpace, has_gyro,
+                          has_heading, has_step_timing)
 from .commands import frame_gait
 from .plan import ZmpParams, plan_walk
 
@@ -62,7 +64,8 @@ class ZmpSpace:
     """The ZMP walk engine's parameters as a design vector (see the module docstring)."""
 
     #: "none" (open loop), "gyro" (torso-rate feedback, gait.space's four gains after the engine's variables),
-    #: "step" (step timing by the feet's contacts, no variables) or "gyro+step" (gait.space.STABILIZERS).
+    #: "step" (step timing by the feet's contacts, no variables), "gyro+step", or "gyro+heading" (heading hold's
+    #: gain after the gyro's four) (gait.space.STABILIZERS).
     stabilizer: str = "none"
     #: Which family of gait.space.FAMILIES this is: always "zmp" (the table `[gait]` carries the choice).
     family: str = "zmp"
@@ -84,7 +87,8 @@ class ZmpSpace:
 
     def _variables(self) -> tuple:
         gyro = tuple((name, unit, bounds, None) for name, unit, bounds, _ in GYRO_VARIABLES)
-        return VARIABLES + (gyro if has_gyro(self.stabilizer) else ())
+        heading = tuple((name, unit, bounds, None) for name, unit, bounds, _ in HEADING_VARIABLES)
+        return VARIABLES + (gyro if has_gyro(self.stabilizer) else ()) + (heading if has_heading(self.stabilizer) else ())
 
     def as_dict(self) -> dict:
         """The space as stored (run identity, problem key, params files)."""
@@ -148,6 +152,11 @@ class ZmpSpace:
             return None
         return np.asarray(x, dtype=float)[len(VARIABLES):len(VARIABLES) + len(GYRO_VARIABLES)]
 
+    def heading_gain(self, x) -> float | None:
+        if not has_heading(self.stabilizer):
+            return None
+        return float(np.asarray(x, dtype=float)[self.names.index(HEADING_VARIABLES[0][0])])
+
     def joint_commands_deg(self, x, t, join_s, joints, fixed_deg: dict[str, float], foot: str = "toed") -> np.ndarray:
         """Every joint's command at walk times t (len(t), len(joints)), deg: the plan of x walked as its frames."""
         return frame_gait(self.plan(x, foot)).joint_commands_deg(np.zeros(0), t, join_s, joints, fixed_deg)
@@ -167,7 +176,8 @@ class ZmpSpace:
     def describe(self) -> str:
         """One line naming the space, e.g. 'zmp walk engine (7)' or 'zmp walk engine + gyro (11)'."""
         parts = ["zmp walk engine"] + [name for name, on in (("gyro", has_gyro(self.stabilizer)),
-                                                            ("step timing", has_step_timing(self.stabilizer))) if on]
+                                                            ("step timing", has_step_timing(self.stabilizer)),
+                                                            ("heading", has_heading(self.stabilizer))) if on]
         return f"{' + '.join(parts)} ({self.dim})"
 
 
