@@ -45,7 +45,8 @@ TOUCHDOWN_FORCE_N = 1.0
 #: The share of a planned swing after which a contact counts as its touchdown (before it: the lift-off).
 EARLY_TOUCHDOWN_SHARE = 0.5
 #: Heading hold averages the gyro's yaw rate over the walk's first this many seconds as its offset, s
-#: (within the crouch from `home`, which turns the torso by less than 0.01 deg on the nominal walk).
+#: (within the crouch from `home`: the walk engine's default walk turned by 0.00 deg in it, and by at most
+#: 0.07 deg on four of verify's draws, at the search setting).
 CALIBRATION_S = 0.2
 
 
