@@ -76,7 +76,7 @@ def main() -> None:
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for seed in args.seeds:
         for stabilizer, gain in variants:
-            name = f"step-{seed}-{stabilizer}" if gain is None else f"heading{gain:+g}-{seed}-{stabilizer}"
+            name = f"{args.controller}-{seed}-{stabilizer}" if gain is None else f"heading{gain:+g}-{seed}-{stabilizer}"
             cache = out / f"{name}-d{args.draws}.json"
             r = (json.loads(cache.read_text()) if cache.exists()
                  else walk(config, seed, stabilizer, gain, args.draws, args.threads))
