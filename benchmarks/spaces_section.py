@@ -150,9 +150,11 @@ def holdout_rule_lines(results: list[dict]) -> list[str]:
     return lines
 
 
-def budget_curve_bullet(rows: list[dict], config: str = "zmp") -> list[str]:
-    """Issue 37's budget curve: the config's held share and perturbed Z_f by budget, on the seeds every budget has."""
-    runs = [r for r in rows if r["config"] == config]
+def budget_curve_bullet(rows: list[dict], config: str = "zmp", curve_seeds=(0, 1, 2),
+                        budgets_asked=(150, 600, 2400)) -> list[str]:
+    """Issue 37's budget curve: the config's held share and perturbed Z_f by budget, on the seeds every budget has,
+    and which of the curve's seeds and budgets are still to run."""
+    runs = [r for r in rows if r["config"] == config and r["seed"] in curve_seeds]
     budgets = sorted({r["budget"] for r in runs})
     if len(budgets) < 2:
         return []
@@ -164,8 +166,11 @@ def budget_curve_bullet(rows: list[dict], config: str = "zmp") -> list[str]:
         rs = [r for r in runs if r["budget"] == b and r["seed"] in seeds]
         parts.append(f"{b} walks {spread([r['verified_feasible_rate'] for r in rs], 100, '.0f')} % held at "
                      f"{spread([r['verified_forward_median_mm'] for r in rs])} mm")
-    return [f"- The budget curve (`{config}`, seeds {', '.join(map(str, seeds))}, the ones every budget has): "
-            + "; ".join(parts) + ". Still to run: 2400 walks." * (2400 not in budgets)]
+    missing = [f"{b} walks seed{'s' * (len(left) > 1)} {', '.join(map(str, left))}" for b in budgets_asked
+               if (left := sorted(set(curve_seeds) - {r["seed"] for r in runs if r["budget"] == b}))]
+    return [f"- The budget curve (`{config}`, seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}, "
+            f"{'those' if len(seeds) > 1 else 'the one'} every budget has): " + "; ".join(parts) + "."
+            + (f" Still to run: {'; '.join(missing)}." if missing else "")]
 
 
 def own_time_bullet(rows: list[dict]) -> list[str]:
@@ -209,6 +214,10 @@ def section(rows: list[dict]) -> list[str]:
     gyro_forward, _ = median_of(rows, "zmp-gyro", "verified_forward_median_mm")
     gyro = (f" With the gyro (`zmp-gyro`, {n_gyro} seeds, for a robot that has one) the walk engine's results hold "
             f"on {gyro_held * 100:.0f} % at {gyro_forward:.1f} mm." if n_gyro else "")
+    heading_held, n_heading = median_of(rows, "zmp-heading", "verified_feasible_rate")
+    heading_forward, _ = median_of(rows, "zmp-heading", "verified_forward_median_mm")
+    gyro += (f" With heading hold as well (`zmp-heading`, {n_heading} seed{'s' * (n_heading > 1)}, a gyro with a yaw "
+             f"axis) on {heading_held * 100:.0f} % at {heading_forward:.1f} mm." if n_heading else "")
     out = [HEADING, "",
            f"The walk engine's, so it is the default since 2026-12-23: over {n} seeds at {DEFAULT_BUDGET} walks, sao on "
            f"its seven parameters found gaits that hold on {held * 100:.0f} % (median) of 50 new draws with walking "
