@@ -160,8 +160,8 @@ def cmd_export(args) -> int:
               + ") must be set in the robot's own gyro mixing", file=sys.stderr)
     heading = space.heading_gain(x)
     if heading is not None:
-        print(f"gaitopt: warning: the frames hold no heading hold (heading_knee = {heading:.3f} deg/deg: the knees "
-              "moved apart by that times the heading turned): it needs a yaw-rate gyro and the robot's own "
+        print(f"gaitopt: warning: the frames are feed-forward; its heading hold (heading_knee = {heading:.3f} deg/deg: "
+              "the knees moved apart by that times the heading turned) needs a yaw-rate gyro and the robot's own "
               "controller", file=sys.stderr)
     if has_step_timing(space.stabilizer):
         print("gaitopt: warning: the frames are the plan as timed; its step timing (a swing foot that lands early "
