@@ -83,8 +83,15 @@ GYRO_VARIABLES = (
 )
 #: Heading hold's gain: knee apart (deg, the left knee + half, the right knee - half) per deg of heading turned
 #: (left positive) since the walk began. A 1 deg trim on one knee turns a walk engine's walk by 4-6 deg
-#: (zmp seed 0, the verify setting), so a gain near 1 is the scale; its sign is the search's.
-HEADING_VARIABLES = (("heading_knee", "deg/deg", (-2.0, 2.0), 0.0),)
+#: (zmp seed 0, the verify setting), so a gain near 1 is the scale. Negative only: a gain of +1 doubled the
+#: turn of a knee trim where -1 took it back (tests/test_zmp_space.py), and searched over -2..2 at 600 walks
+#: sao left it near 0 (seed 0, 2026-12-24).
+HEADING_VARIABLES = (("heading_knee", "deg/deg", (-1.0, 0.0), 0.0),)
+#: Where the prior designs centre heading hold's gain, deg/deg: added at -0.5 to the gyro's results of seeds
+#: 0-4, found without it, it held more of verify's 50 draws in four (94, 92, 88, 84 % against 86, 86, 86, 78 %)
+#: and fewer in one (76 against 78 %), and turned less in all five (benchmarks/added_controller.py
+#: --controller heading, 2026-12-24).
+HEADING_PRIOR_GAIN = -0.5
 
 
 @dataclass(frozen=True)

@@ -51,7 +51,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import check_choice
-from ..gait.space import PAPER_SPACE, GaitSpace
+from ..gait.space import HEADING_PRIOR_GAIN, HEADING_VARIABLES, PAPER_SPACE, GaitSpace, has_heading
 from ..zmp.space import design_space
 from ..robot.foot_design import DEFAULT_FOOT_START, FOOT_STARTS, FOOT_VARIABLE_NAMES
 from ..robot.model import robot_params
@@ -305,13 +305,15 @@ class GaitProblem(Problem):
     def prior_centre(self) -> np.ndarray | None:
         """Where the prior designs are drawn (optimizers.initial), problem units: the documented
         default gait, which steps (9 steps, its feet in the air 59 % of the periodic part), when
-        walking is required, with a co-designed foot at `foot_start`; None (the centre of the bounds)
-        otherwise. A given `prior_centre_x` (clipped into the bounds) comes before both."""
+        walking is required, with a co-designed foot at `foot_start` and heading hold's gain at
+        gait.space.HEADING_PRIOR_GAIN; None (the centre of the bounds) otherwise. A given `prior_centre_x` (clipped into the bounds) comes before both."""
         if self.prior_centre_x is not None:
             return np.clip(np.asarray(self.prior_centre_x, dtype=float), self.lower, self.upper)
         if self.walking is None:
             return None
         centre = self.space.widen(DEFAULT_GAIT)
+        if has_heading(self.space.stabilizer):
+            centre[self.space.names.index(HEADING_VARIABLES[0][0])] = HEADING_PRIOR_GAIN
         if self.space.codesign == "foot":
             for name, value in zip(FOOT_VARIABLE_NAMES, FOOT_STARTS[self.foot_start]):
                 centre[self.space.names.index(name)] = value
