@@ -279,3 +279,15 @@ def test_export_of_a_heading_held_gait_names_its_gain_and_the_yaw_rate_gyro_it_n
     assert main(["export", "--params", str(params), "-o", str(tmp_path / "frames.json")]) == 0
     err = capsys.readouterr().err
     assert "heading_knee = -0.800 deg/deg" in err and "yaw-rate gyro" in err and "gyro_roll_ankle_s" in err
+
+
+def test_heading_holds_gain_is_searched_negative_from_its_measured_prior():
+    """heading_knee's bounds are -1..0 deg/deg on either space, and the prior designs centre on -0.5."""
+    from gaitopt.config import load_config
+    from gaitopt.gait.space import HEADING_PRIOR_GAIN
+
+    for family in ("zmp", "paper"):
+        problem = load_config(None, {"gait.family": family, "gait.stabilizer": "gyro+heading"}).problem("search")
+        k = problem.space.names.index("heading_knee")
+        assert (problem.lower[k], problem.upper[k]) == (-1.0, 0.0)
+        assert problem.prior_centre()[k] == HEADING_PRIOR_GAIN == -0.5
