@@ -282,12 +282,15 @@ def test_export_of_a_heading_held_gait_names_its_gain_and_the_yaw_rate_gyro_it_n
 
 
 def test_heading_holds_gain_is_searched_negative_from_its_measured_prior():
-    """heading_knee's bounds are -1..0 deg/deg on either space, and the prior designs centre on -0.5."""
+    """heading_knee's bounds are -1..0 deg/deg on either space, the prior designs centre on -0.5, and verify
+    perturbs the gyro it reads."""
     from gaitopt.config import load_config
     from gaitopt.gait.space import HEADING_PRIOR_GAIN
+    from gaitopt.verify import factors_for
 
     for family in ("zmp", "paper"):
         problem = load_config(None, {"gait.family": family, "gait.stabilizer": "gyro+heading"}).problem("search")
         k = problem.space.names.index("heading_knee")
         assert (problem.lower[k], problem.upper[k]) == (-1.0, 0.0)
         assert problem.prior_centre()[k] == HEADING_PRIOR_GAIN == -0.5
+        assert "gyro" in factors_for(problem)  # heading hold reads the gyro: verify draws its offset
