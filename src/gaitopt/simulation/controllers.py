@@ -50,6 +50,22 @@ EARLY_TOUCHDOWN_SHARE = 0.5
 CALIBRATION_S = 0.2
 
 
+def delay_steps(perturbations, servo_delay_s: float, timestep_s: float) -> list[int]:
+    """Physics steps from a reading to the first command row it reaches, per walk: its perturbation's
+    `servo_delay_s` plus the servo model's `servo_delay_s`, s, over the timestep."""
+    return [round((p.servo_delay_s + servo_delay_s) / timestep_s) for p in perturbations]
+
+
+class PeriodicController:
+    """What the three controllers share: they run every `period_s` (gait.space.STABILIZER_PERIOD_S)."""
+
+    period_s = STABILIZER_PERIOD_S
+
+    def steps_per_period(self, timestep_s: float) -> int:
+        """Physics steps in one controller period (at least one)."""
+        return max(1, round(self.period_s / timestep_s))
+
+
 def planned_swings(model: mujoco.MjModel, home_key: int, index: ModelIndex, commands_rad: np.ndarray,
                    every: int) -> list[tuple[int, int, int]]:
     """The swings a command sequence (n_steps, nu) rad plans: (side, first row, touchdown row), side 0
@@ -72,7 +88,7 @@ def planned_swings(model: mujoco.MjModel, home_key: int, index: ModelIndex, comm
     return sorted(swings, key=lambda s: s[1])
 
 
-class StepTimer:
+class StepTimer(PeriodicController):
     """Step timing: a swing foot that lands in the second half of its planned swing moves the walk on to
     that step's planned touchdown (see the module docstring).
 
@@ -81,8 +97,6 @@ class StepTimer:
     reaches. `shift_steps` (n,): how far ahead of the clock each walk's plan runs now, physics steps;
     `resets` (n,): how many touchdowns moved it.
     """
-
-    period_s = STABILIZER_PERIOD_S
 
     def __init__(self, index: ModelIndex, nominal: np.ndarray, swings: list, delay_steps, n_steps: int):
         self.index = index
@@ -108,12 +122,8 @@ class StepTimer:
         every = max(1, round(cls.period_s / timestep_s))
         swings = [planned_swings(model, home_key, index, nominal[i], every) if good and len(x) == space.dim else []
                   for i, (x, good) in enumerate(zip(xs, ok))]
-        delays = [round((p.servo_delay_s + servo_delay_s) / timestep_s) for p in perturbations]
+        delays = delay_steps(perturbations, servo_delay_s, timestep_s)
         return cls(index, nominal, swings, delays, n_steps)
-
-    def steps_per_period(self, timestep_s: float) -> int:
-        """Physics steps in one controller period (at least one)."""
-        return max(1, round(self.period_s / timestep_s))
 
     def apply(self, controls: np.ndarray, alive: np.ndarray, step: int, k: int, sensordata_now: np.ndarray) -> None:
         """Read the feet at `step`; move a walk's plan on when its swing foot has landed early, and write the
@@ -135,7 +145,7 @@ class StepTimer:
             controls[i, rows, : self.nu] = self.nominal[i, np.minimum(rows + self.shift_steps[i], self.n_steps - 1)]
 
 
-class GyroStabilizer:
+class GyroStabilizer(PeriodicController):
     """Torso pitch rate to the hip and ankle pitches, roll rate to the hip and ankle rolls, per walk.
 
     `gains` (n, 4), s: per walk, pitch -> hip pitch, pitch -> ankle pitch, roll -> hip roll,
@@ -143,9 +153,6 @@ class GyroStabilizer:
     its correction reaches. `bias_deg_s`: per walk, the gyro's (roll, pitch, yaw) offset, deg/s,
     or an empty tuple for none.
     """
-
-    #: Controller period, s.
-    period_s = STABILIZER_PERIOD_S
 
     def __init__(self, index: ModelIndex, gains: np.ndarray, delay_steps, bias_deg_s, ctrl_low: np.ndarray,
                  ctrl_high: np.ndarray, n_steps: int):
@@ -170,13 +177,9 @@ class GyroStabilizer:
             return None
         gains = np.array([space.gyro_gains_s(x) if good and len(x) == space.dim else np.zeros(4)
                           for x, good in zip(xs, ok)])
-        delays = [round((p.servo_delay_s + servo_delay_s) / timestep_s) for p in perturbations]
+        delays = delay_steps(perturbations, servo_delay_s, timestep_s)
         biases = [p.gyro_bias_deg_s for p in perturbations]
         return cls(index, gains, delays, biases, ctrl_range[:, 0], ctrl_range[:, 1], n_steps)
-
-    def steps_per_period(self, timestep_s: float) -> int:
-        """Physics steps in one controller period (at least one)."""
-        return max(1, round(self.period_s / timestep_s))
 
     def apply(self, controls: np.ndarray, alive: np.ndarray, step: int, k: int, sensordata_now: np.ndarray) -> None:
         """Write the gyro feedback of the reading at `step` into the command rows it will act on (in place).
@@ -209,7 +212,7 @@ class GyroStabilizer:
                                                    self.ctrl_low, self.ctrl_high)
 
 
-class HeadingHold:
+class HeadingHold(PeriodicController):
     """Heading hold: the gyro's yaw rate, less its offset as calibrated, integrated into the heading (deg,
     left positive) and fed to the knees apart, per walk (see the module docstring).
 
@@ -217,8 +220,6 @@ class HeadingHold:
     knee - half). `delay_steps`, `bias_deg_s` as GyroStabilizer's. `heading_deg` (n,): each walk's
     heading as the controller reckons it now; `offset_deg_s` (n,): its calibrated yaw-rate offset.
     """
-
-    period_s = STABILIZER_PERIOD_S
 
     def __init__(self, index: ModelIndex, gain, delay_steps, bias_deg_s, ctrl_low: np.ndarray, ctrl_high: np.ndarray,
                  n_steps: int):
@@ -242,13 +243,9 @@ class HeadingHold:
         if not has_heading(space.stabilizer) or xs is None or not any(len(x) == space.dim for x in xs):
             return None
         gain = [space.heading_gain(x) if good and len(x) == space.dim else 0.0 for x, good in zip(xs, ok)]
-        delays = [round((p.servo_delay_s + servo_delay_s) / timestep_s) for p in perturbations]
+        delays = delay_steps(perturbations, servo_delay_s, timestep_s)
         return cls(index, gain, delays, [p.gyro_bias_deg_s for p in perturbations], ctrl_range[:, 0],
                    ctrl_range[:, 1], n_steps)
-
-    def steps_per_period(self, timestep_s: float) -> int:
-        """Physics steps in one controller period (at least one)."""
-        return max(1, round(self.period_s / timestep_s))
 
     def apply(self, controls: np.ndarray, alive: np.ndarray, step: int, k: int, sensordata_now: np.ndarray) -> None:
         """Take the yaw rate at `step` into each walk's calibration or heading, and add the knees' correction
