@@ -7,7 +7,8 @@ import gaitopt
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.problem.problem import COM_DROP_LIMIT_MM, GaitProblem, RobustGaitProblem, WalkingConstraints
 from gaitopt.simulation import SimSettings
-from gaitopt.simulation.perturbations import PerturbationRanges, draw_perturbations, only_factor, play_operator
+from gaitopt.simulation.perturbations import (NOMINAL, PerturbationRanges, draw_perturbations, only_factor, play_operator,
+                                              without_factor)
 from gaitopt.verify import breaks_rows, verify_design, what_breaks
 
 
@@ -41,6 +42,13 @@ def test_perturbations_are_reproducible_by_seed_and_within_their_ranges():
     # One factor at a time keeps that factor's draw and nothing else.
     only = only_factor(a[0], "trim")
     assert only.trim_deg == a[0].trim_deg and only.floor_friction is None and only.servo_gain_scale == 1.0
+    # Without one factor: that factor nominal, every other one as drawn; without every factor, nominal.
+    rest = without_factor(a[0], "trim")
+    assert rest.trim_deg == () and rest.floor_friction == a[0].floor_friction and rest.mass_scale == a[0].mass_scale
+    stripped = a[0]
+    for factor in ("design", "friction", "mass", "delay", "gain", "trim", "backlash", "torque", "gyro"):
+        stripped = without_factor(stripped, factor)
+    assert stripped == NOMINAL
 
 
 def test_backlash_is_a_play_operator():

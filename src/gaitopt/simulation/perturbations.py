@@ -144,6 +144,13 @@ def only_factor(p: Perturbation, factor: str) -> Perturbation:
     return replace(NOMINAL, **{f.name: getattr(p, f.name) for f in fields(p) if f.name in keep})
 
 
+def without_factor(p: Perturbation, factor: str) -> Perturbation:
+    """A joint draw with one factor put back to nominal and every other factor as drawn (what a gait
+    would hold if that error were removed, e.g. trims set by hand)."""
+    check_choice("factor", factor, FACTORS)
+    return replace(p, **{name: getattr(NOMINAL, name) for name in FACTORS[factor]})
+
+
 def play_operator(command: np.ndarray, half_width: float) -> np.ndarray:
     """Backlash: the output follows the command only once the play of +-half_width is taken up.
 
