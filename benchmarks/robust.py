@@ -57,7 +57,9 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   `zmp-chance95` the walk engine with the chance constraint at 0.95 instead of 0.8: all 16 of a
   candidate's walks must hold (ceil(0.95 x 16) = 16; at 0.8, 13), so the search cannot trade 3
   failed walks in 16 for distance (issue 37's target: 95 % of new draws); `zmp-flat` the walk engine
-  on the flat sole (the toes' claim on today's default; the co-design is Eq. 1's alone);
+  on the flat sole (the toes' claim on today's default; the co-design is Eq. 1's alone); `zmp-trim05` the walk
+  engine on a robot whose trims were set to within +-0.5 deg (`[perturbations] trim_deg = 0.5`, searched and
+  judged so: another robot than the targets', not comparable with the other rows' shares);
 - `gyro-prior`: `gyro` with its prior designs drawn around the default gait with nonzero gains,
   `GYRO_PRIOR_GAINS_S`: the mean of the gains that `gyro`'s seeds 0 and 1 found, whose results held
   on 64-66 % of new draws, where seeds 2 and 3 ended with gains near 0 and held on 16-24 %. Seeds
@@ -142,6 +144,7 @@ CONFIGS = {
     "zmp-default": {"gait.family": "zmp"},
     "zmp-chance95": {"gait.family": "zmp", "robust.chance": 0.95},
     "zmp-flat": {"gait.family": "zmp", "foot": "flat"},
+    "zmp-trim05": {"gait.family": "zmp", "perturbations.trim_deg": 0.5},
 }
 #: Configs that are not searched: their prior centre (the space's default design) is verified as it is.
 UNSEARCHED = ("zmp-default",)

@@ -42,6 +42,7 @@ LABELS = {
     "zmp-heading": "the walk engine with the gyro and heading hold",
     "zmp-chance95": "the walk engine, chance constraint 0.95",
     "zmp-flat": "the walk engine on the flat sole",
+    "zmp-trim05": "the walk engine, trims within +-0.5 deg (searched and judged so)",
     "walking": "Eq. 1's 16 coefficients, searched (the default before)",
     "gyro": "Eq. 1 with the gyro's four gains",
 }

@@ -64,7 +64,7 @@ def walk_variant(row: dict, variant: str, n_draws: int, threads: int) -> dict:
 
 def broke(breaks: dict) -> str:
     """What broke, the most first: "yaw 9, slip 4"."""
-    return ", ".join(f"{k} {v}" for k, v in sorted(breaks.items(), key=lambda kv: -kv[1])) or "-"
+    return ", ".join(f"{k} {v}" for k, v in sorted(breaks.items(), key=lambda kv: -kv[1]) if v) or "-"
 
 
 def main() -> None:

@@ -108,6 +108,8 @@ BAD_CONFIGS = {
     "nan": ("[simulation]\nfloor_friction = nan\n", "simulation.floor_friction"),
     "timestep": ("[simulation]\ntimestep_s = 0.0007\n", "timestep_s"),
     "malformed": ("budget = = 3\n", "not valid TOML"),
+    "error out of range": ("[perturbations]\ntrim_deg = 9\n", "perturbations.trim_deg"),
+    "error range reversed": ("[perturbations]\nfriction = [0.9, 0.4]\n", "friction"),
 }
 
 
@@ -219,6 +221,24 @@ def test_example_config_holds_every_option_at_its_default():
     # Every option of either space: the walk engine's (the default) and Eq. 1's, each at its off value.
     every = keys(to_dict(RunConfig())) | keys(to_dict(RunConfig(gait=PAPER_SPACE)))
     assert keys(tomllib.loads(example.read_text())) == every
+
+
+def test_config_file_sets_the_error_a_gait_is_judged_under_only_when_it_has_the_table(tmp_path):
+    """`--config` with a `[perturbations]` table judges a gait under that error (a calibrated robot's trims);
+    one without it changes the physics and leaves the error the run's own."""
+    from argparse import Namespace
+
+    from gaitopt.cli.common import load_gait
+
+    calibrated, physics = tmp_path / "calibrated.toml", tmp_path / "physics.toml"
+    calibrated.write_text("[perturbations]\ntrim_deg = 0.5\n")
+    physics.write_text("[simulation]\ntimestep_s = 0.0005\n")
+    args = dict(run_dir=None, params=None, frames=None, foot=None, servo=None, space=None)
+    _, problem, _ = load_gait(Namespace(**args, config=str(calibrated)))
+    assert problem.perturbation_ranges.trim_deg == 0.5 and "trim_deg 0.5" in problem.describe()
+    _, problem, _ = load_gait(Namespace(**args, config=str(physics)))
+    assert problem.perturbation_ranges.trim_deg == 1.0 and problem.settings.timestep_s == 0.0005
+    assert "perturbations" not in problem.describe()
 
 
 def _refuse_walks(monkeypatch):

@@ -51,6 +51,29 @@ def test_perturbations_are_reproducible_by_seed_and_within_their_ranges():
     assert stripped == NOMINAL
 
 
+def test_the_runs_ranges_are_what_the_search_and_verify_draw():
+    """`[perturbations]` reaches every draw: trims within +-0.5 deg are the default draws halved, every other
+    factor as drawn; a problem at the default ranges keeps its stored key (old runs resume); and with every
+    range at zero verify's perturbed walk is the nominal walk."""
+    from gaitopt.config import load_config
+
+    calibrated = load_config(None, {"perturbations.trim_deg": 0.5}).problem("search")
+    stock = load_config(None, {}).problem("search")
+    half, full = calibrated.holdout_perturbations(3), stock.holdout_perturbations(3)
+    for h, f in zip(half, full):
+        assert np.allclose(h.trim_deg, 0.5 * np.asarray(f.trim_deg), rtol=0.0, atol=1e-12)
+        assert without_factor(h, "trim") == without_factor(f, "trim")
+    assert "perturbation_ranges" not in stock.key() and calibrated.key()["perturbation_ranges"]["trim_deg"] == 0.5
+    assert calibrated.single_walk().perturbation_ranges.trim_deg == 0.5
+
+    zero = PerturbationRanges(design_noise_deg=0.0, friction=(0.8, 0.8), mass=0.0, delay_s=(0.0, 0.0), gain=0.0,
+                              trim_deg=0.0, backlash_deg=0.0, torque=0.0, gyro_bias_deg_s=0.0)
+    v = verify_design(GaitProblem(foot="flat", perturbation_ranges=zero), DEFAULT_GAIT, draws=1, seed=5, factor_draws=1)
+    assert v["ranges"]["trim_deg"] == 0.0 and v["ranges"]["friction"] == (0.8, 0.8)
+    for key in ("forward_mm", "lateral_mm", "yaw_deg", "slip_mm"):
+        assert v["perturbed"][0][key] == pytest.approx(v["nominal"][key], abs=1e-6)
+
+
 def test_backlash_is_a_play_operator():
     """The output follows the command only once the play is taken up, and lags it after a reversal."""
     u = np.concatenate([np.linspace(0, 2, 21), np.linspace(2, 0, 21)])[:, None]

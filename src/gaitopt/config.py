@@ -28,6 +28,7 @@ from .problem.defaults import DEFAULT_BOUNDS
 from .problem.problem import CHANCE_MEASURES, SKIPPED_WALKS, WalkingConstraints
 from .robot.foot_design import DEFAULT_FOOT_START, FOOT_RANGES, FOOT_STARTS, FOOT_VARIABLES
 from .robot.parameters import FOOT_NAMES, SERVO_RANGES, ServoParams
+from .simulation.perturbations import PerturbationRanges
 from .simulation.settings import CONES, INTEGRATORS, JACOBIANS, SOLVERS, SimSettings
 from .simulation.settings import RANGES as SIM_RANGES
 from .verify import VERIFY_DRAWS, VERIFY_SEED
@@ -186,6 +187,10 @@ class RunConfig:
     verify: VerifyOptions = field(default_factory=VerifyOptions)
     #: The co-designed foot's bounds (`[robot.foot]`); read only when `gait.codesign` is "foot".
     robot: RobotOptions = field(default_factory=RobotOptions)
+    #: The hardware and environment error that the robust score and `verify` draw (table
+    #: `[perturbations]`, simulation.perturbations): the defaults are a stock robot's; a robot whose
+    #: trims were set to within 0.5 deg says `trim_deg = 0.5`.
+    perturbations: PerturbationRanges = field(default_factory=PerturbationRanges)
 
     def __post_init__(self):
         if self.gait.codesign == "foot" and self.foot != "toed":
@@ -214,7 +219,7 @@ class RunConfig:
         common = dict(foot=self.foot, settings=physics, servo=self.servo, space=self.gait,
                       lower=tuple(float(v) for v in b[:, 0]), upper=tuple(float(v) for v in b[:, 1]),
                       max_slip_mm=self.max_slip_mm or None, prior_centre_x=self.prior_centre or None,
-                      foot_start=self.robot.foot_start)
+                      foot_start=self.robot.foot_start, perturbation_ranges=self.perturbations)
         if self.objective == "robust":
             r = self.robust
             return RobustGaitProblem(**common, stages=r.stages, quantile=r.quantile, chance=r.chance,
@@ -235,6 +240,8 @@ class RunConfig:
         if self.gait.codesign == "none":  # without co-design a run is what it was before co-design existed
             d.pop("robot", None)
             d["gait"].pop("codesign", None)
+        if not self.perturbations.scaled():  # at the default ranges a run is what it was before they were a table
+            d.pop("perturbations", None)
         return without_later_defaults(d)
 
 
@@ -336,6 +343,17 @@ RANGES = {
     "nevergrad.batch_size": (1, 4096),
     **{f"servo.{name}": allowed for name, allowed in SERVO_RANGES.items()},
     **{f"robot.foot.{name}[{i}]": allowed for name, allowed in FOOT_RANGES.items() for i in (0, 1)},
+    "perturbations.design_noise_deg": (0.0, 5.0),
+    "perturbations.friction[0]": SIM_RANGES["floor_friction"],
+    "perturbations.friction[1]": SIM_RANGES["floor_friction"],
+    "perturbations.mass": (0.0, 0.5),
+    "perturbations.delay_s[0]": (0.0, 0.1),
+    "perturbations.delay_s[1]": (0.0, 0.1),
+    "perturbations.gain": (0.0, 0.5),
+    "perturbations.trim_deg": (0.0, 5.0),
+    "perturbations.backlash_deg": (0.0, 5.0),
+    "perturbations.torque": (0.0, 0.5),
+    "perturbations.gyro_bias_deg_s": (0.0, 20.0),
     "verify.draws": (0, 100000),
     "verify.seed": (0, 2**32 - 1),
 }

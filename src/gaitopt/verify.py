@@ -43,7 +43,7 @@ from .gait.space import reads_gyro
 from .problem.problem import (CONSTRAINT_LABELS, PAPER_CONSTRAINTS, PAPER_FORWARD_MM, WALKING_CONSTRAINTS,
                               GaitProblem, com_height_min_mm)
 from .problem.ranking import rank_key, ranked
-from .simulation.perturbations import FACTORS, Perturbation, PerturbationRanges, draw_perturbations, only_factor
+from .simulation.perturbations import FACTORS, Perturbation, draw_perturbations, only_factor
 from .simulation.trajectory import Trajectory
 from .storage.rundb import design_hash
 from .storage.walk_file import read_walk, write_walk
@@ -193,7 +193,7 @@ def verification(problem: GaitProblem, x, draws: int = VERIFY_DRAWS, seed: int =
     tick(3)
     dt_change, contact_change = _changes(half, nominal), _changes(other, nominal)
     model = problem.simulator().model
-    perturbations = draw_perturbations(draws, model.nbody, model.nu, seed)
+    perturbations = draw_perturbations(draws, model.nbody, model.nu, seed, problem.perturbation_ranges)
     runs = _walk_all(problem, x, perturbations[:draws], tick)
     rate = float(np.mean([r["feasible"] for r in runs])) if runs else float("nan")
     failed = violated(problem, runs)
@@ -226,7 +226,7 @@ def verification(problem: GaitProblem, x, draws: int = VERIFY_DRAWS, seed: int =
         "weakest_factor": weakest,
         "push_impulse_survived_ns": largest_push_survived(problem, x, tick),
         "verdict": "robust" if runs and rate >= ROBUST_RATE and dt_ok and contact_ok else "fragile",
-        "ranges": asdict(PerturbationRanges()),
+        "ranges": asdict(problem.perturbation_ranges),
     }
     for key in SPREAD_KEYS:
         report[key] = _spread([r[key] for r in runs])

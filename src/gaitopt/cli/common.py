@@ -13,7 +13,7 @@ import os
 import sys
 from pathlib import Path
 
-from ..errors import InputError, check_choice, check_number
+from ..errors import InputError, check_choice, check_number, read_user_toml
 from ..jsonable import dumps
 from ..robot.parameters import FOOT_NAMES
 
@@ -87,7 +87,8 @@ def add_gait_arguments(p, run_dir_optional: bool = True) -> None:
     p.add_argument("--foot", choices=FOOT_NAMES, default=None,
                    help="default: the run's, params or frames file's foot, else toed")
     p.add_argument("--config", metavar="FILE.toml", default=None,
-                   help="simulate under this file's [simulation] settings")
+                   help="simulate under this file's [simulation] settings (and draw its [perturbations], if it has "
+                        "that table)")
     p.add_argument("--servo", metavar="SERVO.toml", default=None, help="servo model from `gaitopt sysid`")
     add_space_argument(p, "the design space of the default gait, when no RUN_DIR, --params or --frames names one: "
                           "zmp (default) walks the ZMP walk engine's default walk, paper Eq. 1's default gait "
@@ -108,6 +109,20 @@ def add_frames_argument(p) -> None:
                         "writes DIR/zmp_walk.json): walked as a gait with no design variables")
 
 
+def config_changes(args) -> dict:
+    """What `--config FILE` changes in a gait's problem: the physics (`[simulation]`) and, only when the
+    file has a `[perturbations]` table, the error drawn (else the run's own stays); {} without --config."""
+    from ..config import load_config
+
+    if not getattr(args, "config", None):
+        return {}
+    given = load_config(args.config)
+    changes = {"settings": given.simulation}
+    if "perturbations" in read_user_toml(Path(args.config), "config"):
+        changes["perturbation_ranges"] = given.perturbations
+    return changes
+
+
 def load_frames(args):
     """(x, problem, source) of the joint-frames gait `--frames FILE` names (gait.frames.FrameGait).
 
@@ -119,7 +134,7 @@ def load_frames(args):
 
     import numpy as np
 
-    from ..config import RunConfig, load_config
+    from ..config import RunConfig
     from ..gait.frames import load_frames as read_frames
 
     path = args.frames
@@ -128,8 +143,7 @@ def load_frames(args):
     gait = read_frames(path)
     foot = check_choice("foot", getattr(args, "foot", None) or gait.foot or "toed", FOOT_NAMES)
     changes = {"foot": foot, "space": gait, "lower": (), "upper": ()}
-    if getattr(args, "config", None):
-        changes["settings"] = load_config(args.config).simulation
+    changes.update(config_changes(args))
     servo = load_servo(args)
     if servo is not None:
         changes["servo"] = servo
@@ -146,12 +160,13 @@ def load_gait(args, allow_default: bool = True):
     """(x, problem, source) of the gait that RUN_DIR, --params, --frames (`load_frames`) or none names.
 
     The problem is the run's own (its stored config: foot, physics, servo model, constraints) or,
-    for a params file, the default problem; --config replaces its physics, --foot its foot and
-    --servo its servo model. Its design space is the design's own (params key `space`).
+    for a params file, the default problem; --config replaces its physics (and, when the file has a
+    `[perturbations]` table, the error drawn), --foot its foot and --servo its servo model. Its
+    design space is the design's own (params key `space`).
     """
     from dataclasses import replace
 
-    from ..config import RunConfig, load_config, stored_config
+    from ..config import RunConfig, stored_config
     from ..gait.params_io import gait_space_of, load_params
     from ..problem.defaults import DEFAULT_BOUNDS, DEFAULT_GAIT
     from ..storage.rundb import RunDatabase
@@ -184,9 +199,7 @@ def load_gait(args, allow_default: bool = True):
         x, data, source = DEFAULT_GAIT.copy(), {}, "Eq. 1's default gait"
     else:
         raise InputError("source: give RUN_DIR, --params FILE or --frames FILE")
-    changes = {}
-    if getattr(args, "config", None):
-        changes["settings"] = load_config(args.config).simulation
+    changes = config_changes(args)
     foot = check_choice("foot", getattr(args, "foot", None) or data.get("foot") or config.foot, FOOT_NAMES)
     changes["foot"] = foot
     servo = load_servo(args)

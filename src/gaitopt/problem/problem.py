@@ -57,7 +57,7 @@ from ..robot.foot_design import DEFAULT_FOOT_START, FOOT_STARTS, FOOT_VARIABLE_N
 from ..robot.model import robot_params
 from ..robot.parameters import ServoParams
 from ..simulation.metrics import walk_metrics
-from ..simulation.perturbations import draw_perturbations
+from ..simulation.perturbations import PerturbationRanges, draw_perturbations
 from ..simulation.rollout import WalkSimulator
 from ..simulation.settings import FULL_SAMPLES, SimSettings
 from .defaults import DEFAULT_BOUNDS, DEFAULT_GAIT
@@ -265,9 +265,14 @@ class GaitProblem(Problem):
     #: Where a co-design's own prior centre has the foot (robot.foot_design.FOOT_STARTS: "short",
     #: the 100 mm foot, or "paper"). Not part of `key`, like `prior_centre_x`.
     foot_start: str = DEFAULT_FOOT_START
+    #: The hardware and environment error a robust score and `verify` draw from (config `[perturbations]`).
+    perturbation_ranges: PerturbationRanges = field(default_factory=PerturbationRanges)
 
     def __post_init__(self):
         check_choice("foot_start", self.foot_start, FOOT_STARTS)
+        if isinstance(self.perturbation_ranges, dict):  # a stored run's ranges
+            ranges = {k: tuple(v) if isinstance(v, list) else v for k, v in self.perturbation_ranges.items()}
+            object.__setattr__(self, "perturbation_ranges", PerturbationRanges(**ranges))
         if isinstance(self.space, dict):  # a stored run's space
             object.__setattr__(self, "space", design_space(self.space))
         if isinstance(self.walking, dict):
@@ -340,9 +345,11 @@ class GaitProblem(Problem):
         return replace(self, settings=settings)
 
     def describe(self) -> str:
-        """One line naming the physics and, when widened, the design space."""
+        """One line naming the physics, the design space when widened, and the error drawn when not the stock one."""
         text = self.settings.describe()
-        return text if self.space.is_paper else f"{text}; {self.space.label} {self.space.describe()}"
+        text = text if self.space.is_paper else f"{text}; {self.space.label} {self.space.describe()}"
+        ranges = self.perturbation_ranges.describe()
+        return f"{text}; {ranges}" if ranges else text
 
     def constraint_violations(self, metrics: dict) -> dict[str, float]:
         """Each constraint's violation in a walk (CONSTRAINTS names, each >= 0 in its own unit): Eq. 11-14,
@@ -417,7 +424,10 @@ class GaitProblem(Problem):
                 "space": self.space.as_dict(),
                 "lower": list(self.lower), "upper": list(self.upper), "gamma": self.gamma,
                 "max_slip_mm": self.max_slip_mm, "servo": dataclasses.asdict(self.servo),
-                "walking": dataclasses.asdict(self.walking) if self.walking else None}
+                "walking": dataclasses.asdict(self.walking) if self.walking else None,
+                # a field added later: stored runs' keys, all drawn at the default ranges, do not hold it
+                **({"perturbation_ranges": dataclasses.asdict(self.perturbation_ranges)}
+                   if self.perturbation_ranges.scaled() else {})}
 
 
 #: How the walks a racing candidate did not run count in its chance constraint (`robust_score`).
@@ -571,7 +581,7 @@ class RobustGaitProblem(GaitProblem):
 
     def _draws(self, n: int, seed: int) -> list:
         model = self.simulator().model
-        return draw_perturbations(n, model.nbody, model.nu, seed)
+        return draw_perturbations(n, model.nbody, model.nu, seed, self.perturbation_ranges)
 
     def continues(self, walks: list[dict]) -> bool:
         """Whether a candidate with these walks (nominal first) goes on to its next stage: it keeps up

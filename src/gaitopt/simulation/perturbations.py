@@ -98,6 +98,20 @@ class PerturbationRanges:
     def __post_init__(self):
         for value in self.friction:  # floor friction is drawn, not scaled: it must be a floor's
             check_range("floor_friction", value)
+        for name in ("friction", "delay_s"):
+            low, high = getattr(self, name)
+            if low > high:
+                raise ValueError(f"{name} = [{low}, {high}] must have low <= high")
+
+    def scaled(self) -> bool:
+        """Whether these are not the default ranges (a run's own hardware error)."""
+        return self != PerturbationRanges()
+
+    def describe(self) -> str:
+        """The ranges that differ from the defaults, e.g. "perturbations trim_deg 0.5" ("" at the defaults)."""
+        stock = PerturbationRanges()
+        changed = [f"{f.name} {getattr(self, f.name)}" for f in fields(self) if getattr(self, f.name) != getattr(stock, f.name)]
+        return "perturbations " + ", ".join(changed) if changed else ""
 
 
 #: Factor name -> the Perturbation fields it draws.
