@@ -27,6 +27,8 @@ FRONT = ROOT / "docs" / "benchmarks" / "spaces-front.png"
 HAND_SET_HELD, HAND_SET_FORWARD_MM = 0.94, 172.8
 #: benchmarks/holdout_rule.py's results: how the result is chosen among a run's top 5 candidates.
 HOLDOUT_RULES = ROOT / "benchmarks" / "results" / "holdout-rule.json"
+#: benchmarks/without_factor.py's results: the rows' results on verify's draws with one factor taken away.
+WITHOUT_FACTOR = ROOT / "benchmarks" / "results" / "without-factor.json"
 HEADING = "## Which design space holds: Eq. 1's coefficients or the ZMP walk engine's parameters?"
 NEXT_HEADING = "## Is the slip rule right?"
 #: Issue 37's targets for the default (median of seeds 0-4 at the demo's budget, 50 new draws).
@@ -199,6 +201,30 @@ def holdout_rule_bullet(results: list[dict]) -> list[str]:
             + ", ".join(f"{100 * d:+.0f}" for _, d in others) + " points ([spaces.md](docs/benchmarks/spaces.md))."]
 
 
+def without_factor_bullet(rows: list[dict], path: Path = WITHOUT_FACTOR) -> list[str]:
+    """What limits the held share: the rows' held share on verify's draws with trim (or another factor) taken away."""
+    if not path.exists():
+        return []
+    results = json.loads(path.read_text())
+    by_key = {f"{r['config']}-b{r['budget']}-s{r['seed']}-d50": r for r in rows}
+    keys = [k for k in results if k in by_key]
+    if not keys:
+        return []
+    names = {"without-trim": "with no trim error", "without-friction": "on a floor of the nominal friction",
+             "trim-x0.5": "with trims within +-0.5 deg"}
+    parts = []
+    for variant in next(iter(results.values())):
+        held = [results[k][variant]["feasible_rate"] for k in keys if variant in results[k]]
+        parts.append(f"{names.get(variant, variant)} {spread(held, 100, '.0f')} %")
+    base = spread([by_key[k]["verified_feasible_rate"] for k in keys], 100, ".0f")
+    configs = sorted({by_key[k]["config"] for k in keys})
+    return [f"- What limits the held share is trim: the same results on the same 50 draws ({', '.join(configs)}, "
+            f"{len(keys)} seeds) hold on {base} % as drawn, " + "; ".join(parts)
+            + " (benchmarks/without_factor.py). A 1 deg trim of one servo turns a walk by up to 6.6 deg "
+            "(benchmarks/trim_sensitivity.py), and an open-loop walk cannot sense the turn; "
+            "[real-robot.md](docs/real-robot.md) says which trims to set first."]
+
+
 def section(rows: list[dict]) -> list[str]:
     held, n = median_of(rows, "zmp", "verified_feasible_rate")
     survival, _ = median_of(rows, "zmp", "verified_survival_rate")
@@ -235,6 +261,7 @@ def section(rows: list[dict]) -> list[str]:
             f"{min(100 - 100 * r['verified_survival_rate'] for r in engine):.0f}-"
             f"{max(100 - 100 * r['verified_survival_rate'] for r in engine):.0f} % of the draws fail the paper's "
             "own constraints (no fall, straight, upright).",
+            *without_factor_bullet(rows),
             *budget_curve_bullet(rows),
             *own_time_bullet(rows),
             *holdout_rule_bullet(holdout_rules()),

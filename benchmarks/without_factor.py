@@ -14,7 +14,8 @@ every factor drawn.
     .venv/bin/python benchmarks/without_factor.py --rows zmp-b600-s0-d50 --without trim friction --trim-scales 0.5
 
 Each row's walks per variant are kept in `--out` (ROW-VARIANT.json), so a stopped call loses one set;
-benchmarks/results/without-factor.json holds those reported (BENCHMARKS.md, "Which design space holds").
+`--save benchmarks/results/without-factor.json` writes those reported (BENCHMARKS.md, "Which design space
+holds", reads it).
 """
 
 from __future__ import annotations
@@ -75,6 +76,7 @@ def main() -> None:
     p.add_argument("--draws", type=int, default=50)
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--out", default="runs/bench-without")
+    p.add_argument("--save", metavar="FILE.json", help="write every row's variants here (row -> variant -> figures)")
     args = p.parse_args()
     rows = json.loads(ROWS.read_text())
     unknown = [key for key in args.rows if key not in rows]
@@ -90,6 +92,7 @@ def main() -> None:
     print("| row | draws | held, walking required | surviving (Eq. 11-14) | median Z_f, mm | median abs yaw, deg | "
           "what broke |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
+    saved: dict = {}
     for key in args.rows:
         row = rows[key]
         print(f"| {key} | every factor (the row) | {100 * row['verified_feasible_rate']:.0f} % | "
@@ -99,8 +102,11 @@ def main() -> None:
             cache = out / f"{key}-{variant}.json"
             r = (json.loads(cache.read_text()) if cache.exists() else walk_variant(row, variant, args.draws, args.threads))
             cache.write_text(json.dumps(r))
+            saved.setdefault(key, {})[variant] = r
             print(f"| {key} | {variant} | {100 * r['feasible_rate']:.0f} % | {100 * r['survival_rate']:.0f} % | "
                   f"{r['forward_median_mm']:.1f} | {r['yaw_abs_median_deg']:.2f} | {broke(r['breaks'])} |", flush=True)
+    if args.save:
+        Path(args.save).write_text(json.dumps(saved, indent=1) + "\n")
 
 
 if __name__ == "__main__":
