@@ -189,15 +189,25 @@ def own_time_bullet(rows: list[dict]) -> list[str]:
             "target: at most 20 %); CPU, not wall, so the host's load does not count."]
 
 
-def holdout_rule_bullet(results: list[dict]) -> list[str]:
+def holdout_rule_bullet(results: list[dict], rows: list[dict]) -> list[str]:
+    """How the result is chosen: its own estimate (the 16 hold-out walks it was chosen on) against the 50 new draws,
+    and what another rule among the top 5 would have changed (benchmarks/holdout_rule.py)."""
     today = next((r for r in results if r["rule"] == "score"), None)
     if today is None:
         return []
     base = statistics.median(today["feasible_rate"])
     others = [(r["rule"], statistics.median(r["feasible_rate"]) - base) for r in results if r["rule"] != "score"]
-    return ["- The final choice among a run's top 5 is not what holds the share down: choosing by "
-            + " or ".join(f"`{rule}`" for rule, _ in others) + " instead of the robust score (benchmarks/holdout_rule.py, "
-            "the same hold-out walks) moves the median held share by "
+    estimates = []
+    for config in ("zmp", "zmp-gyro"):
+        runs = [r for r in rows if r["config"] == config and r["budget"] == DEFAULT_BUDGET and r.get("walks_feasible_share") is not None]
+        if runs:
+            estimates.append(f"`{config}` {100 * statistics.median(r['walks_feasible_share'] for r in runs):.0f} % of "
+                             f"those against {100 * statistics.median(r['verified_feasible_rate'] for r in runs):.0f} % of "
+                             "the new draws")
+    return ["- The result is the best of the search's top 5 on 16 hold-out walks (the nominal one and 15 draws), an "
+            "estimate that flatters the open-loop results: median " + ", ".join(estimates) + " (the best of 5 noisy "
+            "estimates, on one fixed set of 15 draws). Another rule on those walks, "
+            + " or ".join(f"`{rule}`" for rule, _ in others) + " (benchmarks/holdout_rule.py), moves the median held share by "
             + ", ".join(f"{100 * d:+.0f}" for _, d in others) + " points ([spaces.md](docs/benchmarks/spaces.md))."]
 
 
@@ -264,7 +274,7 @@ def section(rows: list[dict]) -> list[str]:
             *without_factor_bullet(rows),
             *budget_curve_bullet(rows),
             *own_time_bullet(rows),
-            *holdout_rule_bullet(holdout_rules()),
+            *holdout_rule_bullet(holdout_rules(), rows),
             "",
             "```sh",
             ".venv/bin/python benchmarks/robust.py --configs zmp --seeds 0 --budget 600 --draws 50 --workers 2 "
