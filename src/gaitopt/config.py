@@ -240,7 +240,7 @@ class RunConfig:
         if self.gait.codesign == "none":  # without co-design a run is what it was before co-design existed
             d.pop("robot", None)
             d["gait"].pop("codesign", None)
-        if not self.perturbations.scaled():  # at the default ranges a run is what it was before they were a table
+        if self.perturbations.is_stock():  # at the default ranges a run is what it was before they were a table
             d.pop("perturbations", None)
         return without_later_defaults(d)
 

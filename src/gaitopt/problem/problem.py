@@ -427,7 +427,7 @@ class GaitProblem(Problem):
                 "walking": dataclasses.asdict(self.walking) if self.walking else None,
                 # a field added later: stored runs' keys, all drawn at the default ranges, do not hold it
                 **({"perturbation_ranges": dataclasses.asdict(self.perturbation_ranges)}
-                   if self.perturbation_ranges.scaled() else {})}
+                   if not self.perturbation_ranges.is_stock() else {})}
 
 
 #: How the walks a racing candidate did not run count in its chance constraint (`robust_score`).

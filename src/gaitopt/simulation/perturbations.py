@@ -103,9 +103,9 @@ class PerturbationRanges:
             if low > high:
                 raise ValueError(f"{name} = [{low}, {high}] must have low <= high")
 
-    def scaled(self) -> bool:
-        """Whether these are not the default ranges (a run's own hardware error)."""
-        return self != PerturbationRanges()
+    def is_stock(self) -> bool:
+        """Whether these are the default ranges, a stock robot's (else a run's own hardware error)."""
+        return self == PerturbationRanges()
 
     def describe(self) -> str:
         """The ranges that differ from the defaults, e.g. "perturbations trim_deg 0.5" ("" at the defaults)."""
