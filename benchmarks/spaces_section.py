@@ -300,7 +300,8 @@ def per_seed_page(rows: list[dict]) -> list[str]:
     out += ["", f"![held against distance, every run]({FRONT.name})", "",
             "The front: no run reaches the targets' corner (green, past both dashed lines). Among these runs, those that "
             "walk further do not hold less often, so the held share is not being traded for distance; the configs sit "
-            "apart, the seeds of one config spread along both axes.", ""]
+            "apart, the seeds of one config spread along both axes. Runs judged under another error than a stock "
+            "robot's (`zmp-trim05`) are not drawn.", ""]
     out += ["", "The walk engine's results (" + ", ".join(ENGINE_NAMES) + "):", ""]
     for r in rows:
         if r["config"].startswith("zmp") and r["config"] != "zmp-default":
@@ -337,7 +338,10 @@ def front_figure(rows: list[dict], path: Path = FRONT) -> None:
     ax.fill_between([TARGET_FORWARD_MM, 320], 100 * TARGET_HELD, 101, color="#c9e8c9", zorder=0,
                     label=f"issue 37's target: >= {TARGET_HELD * 100:.0f} % held, >= {TARGET_FORWARD_MM:.0f} mm")
     markers = "osD^vP*Xh"
-    for k, (config, budget, rs) in enumerate(groups(rows)):
+    # A run judged under another error than a stock robot's (its verify settings name its `[perturbations]`)
+    # is not on the targets' footing: it is left out.
+    stock = [r for r in rows if "perturbations " not in r.get("verify_settings", "")]
+    for k, (config, budget, rs) in enumerate(groups(stock)):
         ax.scatter([r["verified_forward_median_mm"] or 0.0 for r in rs], [100 * r["verified_feasible_rate"] for r in rs],
                    marker=markers[k % len(markers)], s=36, alpha=0.8, zorder=3,
                    label=f"{config}" + (f", {budget} walks" if config != "zmp-default" else "") + f" ({len(rs)})")
