@@ -27,13 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
+from robust import CONFIGS
+
 from gaitopt.config import load_config
 from gaitopt.simulation.perturbations import FACTORS, draw_perturbations, without_factor
 from gaitopt.verify import VERIFY_SEED, violated, what_breaks
 
 ROWS = Path(__file__).resolve().parent / "results" / "bench-spaces-rows.json"
-#: The stabilizer each config of the rows was searched and verified with (benchmarks/robust.py's CONFIGS).
-STABILIZERS = {"zmp-gyro": "gyro", "zmp-heading": "gyro+heading", "zmp-step": "step"}
 DEFAULT_ROWS = [f"zmp-b600-s{seed}-d50" for seed in range(5)]
 
 
@@ -46,13 +46,12 @@ def variant_draws(draws: list, variant: str) -> list:
 
 
 def walk_variant(row: dict, variant: str, n_draws: int, threads: int) -> dict:
-    """The row's design walked on verify's draws changed by `variant`: shares and what broke, JSON-ready."""
-    overrides = {"gait.family": "zmp" if row["config"].startswith("zmp") else "paper"}
-    if row["config"] in STABILIZERS:
-        overrides["gait.stabilizer"] = STABILIZERS[row["config"]]
-    judged = load_config(None, overrides).problem("verify").single_walk()
+    """The row's design walked on verify's draws changed by `variant`: shares and what broke, JSON-ready. The
+    problem is the row's config's (benchmarks/robust.py's CONFIGS: its space, stabilizer, foot and error)."""
+    judged = load_config(None, CONFIGS[row["config"]]).problem("verify").single_walk()
     sim = judged.simulator()
-    draws = variant_draws(draw_perturbations(n_draws, sim.model.nbody, sim.model.nu, VERIFY_SEED), variant)
+    draws = variant_draws(draw_perturbations(n_draws, sim.model.nbody, sim.model.nu, VERIFY_SEED,
+                                             judged.perturbation_ranges), variant)
     x = np.asarray(row["x"], dtype=float)
     walks = judged.score_walks(sim.walk_batch([x] * n_draws, nthread=threads, perturbations=draws))
     breaks = what_breaks(violated(judged, walks), list(judged.constraint_violations(walks[0])))
