@@ -270,9 +270,6 @@ class GaitProblem(Problem):
 
     def __post_init__(self):
         check_choice("foot_start", self.foot_start, FOOT_STARTS)
-        if isinstance(self.perturbation_ranges, dict):  # a stored run's ranges
-            ranges = {k: tuple(v) if isinstance(v, list) else v for k, v in self.perturbation_ranges.items()}
-            object.__setattr__(self, "perturbation_ranges", PerturbationRanges(**ranges))
         if isinstance(self.space, dict):  # a stored run's space
             object.__setattr__(self, "space", design_space(self.space))
         if isinstance(self.walking, dict):
