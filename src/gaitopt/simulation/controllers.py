@@ -61,9 +61,10 @@ class PeriodicController:
 
     period_s = STABILIZER_PERIOD_S
 
-    def steps_per_period(self, timestep_s: float) -> int:
+    @classmethod
+    def steps_per_period(cls, timestep_s: float) -> int:
         """Physics steps in one controller period (at least one)."""
-        return max(1, round(self.period_s / timestep_s))
+        return max(1, round(cls.period_s / timestep_s))
 
 
 def planned_swings(model: mujoco.MjModel, home_key: int, index: ModelIndex, commands_rad: np.ndarray,
@@ -119,7 +120,7 @@ class StepTimer(PeriodicController):
             return None
         nu = model.nu
         nominal = controls[:, :, :nu].copy()
-        every = max(1, round(cls.period_s / timestep_s))
+        every = cls.steps_per_period(timestep_s)
         swings = [planned_swings(model, home_key, index, nominal[i], every) if good and len(x) == space.dim else []
                   for i, (x, good) in enumerate(zip(xs, ok))]
         delays = delay_steps(perturbations, servo_delay_s, timestep_s)
