@@ -12,6 +12,7 @@ pages say what the rows say and are remade in one command after each piece:
 from __future__ import annotations
 
 import json
+import math
 import statistics
 import textwrap
 from pathlib import Path
@@ -241,6 +242,10 @@ def section(rows: list[dict]) -> list[str]:
     forward, _ = median_of(rows, "zmp", "verified_forward_median_mm")
     eq1, n_eq1 = median_of(rows, "walking", "verified_feasible_rate")
     eq1_forward, _ = median_of(rows, "walking", "verified_forward_median_mm")
+    eq1_gyro, n_eq1_gyro = median_of(rows, "gyro", "verified_feasible_rate")
+    eq1_gyro_forward, _ = median_of(rows, "gyro", "verified_forward_median_mm")
+    eq1_gyro_text = (f", with the gyro (`gyro`, {n_eq1_gyro} seed{'s' * (n_eq1_gyro > 1)}) {eq1_gyro * 100:.0f} % at "
+                     f"{eq1_gyro_forward:.1f} mm" if n_eq1_gyro else "")
     unmet = [f"{what} (median {got})" for what, ok, got in (
         (f"{TARGET_HELD * 100:.0f} % held with walking required", held >= TARGET_HELD, f"{held * 100:.0f} %"),
         (f"{TARGET_SURVIVAL * 100:.0f} % surviving", survival >= TARGET_SURVIVAL, f"{survival * 100:.0f} %"),
@@ -259,7 +264,7 @@ def section(rows: list[dict]) -> list[str]:
            f"The walk engine's, so it is the default since 2026-12-23: over {n} seeds at {DEFAULT_BUDGET} walks, sao on "
            f"its seven parameters found gaits that hold on {held * 100:.0f} % (median) of 50 new draws with walking "
            f"required, at a median perturbed Z_f of {forward:.1f} mm; on Eq. 1's 16 coefficients ({n_eq1} seeds) "
-           f"{eq1 * 100:.0f} % at {eq1_forward:.1f} mm.{gyro} Toed foot, sao, searched at RK4 2.5 ms, the result chosen "
+           f"{eq1 * 100:.0f} % at {eq1_forward:.1f} mm{eq1_gyro_text}.{gyro} Toed foot, sao, searched at RK4 2.5 ms, the result chosen "
            "among the top 5 on 15 hold-out draws, judged on 50 new draws (seed 12345) at RK4 1 ms; 2026-12-23/24 on "
            "one host (a verify walk 2.4-2.6 s idle). Median [min - max] over the seeds; every seed's row, its parameters and "
            "what broke it: [spaces.md](docs/benchmarks/spaces.md).", ""]
@@ -333,9 +338,10 @@ def front_figure(rows: list[dict], path: Path = FRONT) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(9.0, 4.8), dpi=110)
+    right_mm = max([320.0] + [20.0 * math.ceil((r["verified_forward_median_mm"] or 0.0) / 20.0 + 1) for r in rows])
     ax.axvline(TARGET_FORWARD_MM, color="0.5", ls="--", lw=0.8, zorder=1)
     ax.axhline(100 * TARGET_HELD, color="0.5", ls="--", lw=0.8, zorder=1)
-    ax.fill_between([TARGET_FORWARD_MM, 320], 100 * TARGET_HELD, 101, color="#c9e8c9", zorder=0,
+    ax.fill_between([TARGET_FORWARD_MM, right_mm], 100 * TARGET_HELD, 101, color="#c9e8c9", zorder=0,
                     label=f"issue 37's target: >= {TARGET_HELD * 100:.0f} % held, >= {TARGET_FORWARD_MM:.0f} mm")
     markers = "osD^vP*Xh"
     # A run judged under another error than a stock robot's (its verify settings name its `[perturbations]`)
@@ -347,7 +353,7 @@ def front_figure(rows: list[dict], path: Path = FRONT) -> None:
                    label=f"{config}" + (f", {budget} walks" if config != "zmp-default" else "") + f" ({len(rs)})")
     ax.scatter([HAND_SET_FORWARD_MM], [100 * HAND_SET_HELD], marker="*", s=140, facecolors="none", edgecolors="k",
                zorder=4, label="the issue's hand-set walk (verify seed 7331)")
-    ax.set_xlim(0, 320)
+    ax.set_xlim(0, right_mm)
     ax.set_ylim(-3, 101)
     ax.set_xlabel("median perturbed Z_f over 50 new draws, mm")
     ax.set_ylabel("share held with walking required, %")
