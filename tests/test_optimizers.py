@@ -61,7 +61,15 @@ LEAN_SAO = replace(FAST_SAO, refit_every=2 * FAST_SAO.batch_size,
                    surrogate=replace(FAST_SAO.surrogate, minibatch_at_first_fit=False))
 
 
-@pytest.mark.parametrize("function,method,budget,tol", CASES, ids=[f"{c[0].__name__}-{c[1]}" for c in CASES])
+def _case(function, method, budget, tol):
+    """One case; sao's variants on the sphere run in the slow tier (each variant's constrained case stays in the
+    default one: it runs the same code and the constraint handling as well)."""
+    slow = method.startswith("sao-") and function is sphere
+    return pytest.param(function, method, budget, tol, id=f"{function.__name__}-{method}",
+                        marks=[pytest.mark.slow] if slow else [])
+
+
+@pytest.mark.parametrize("function,method,budget,tol", [_case(*c) for c in CASES])
 def test_method_finds_known_optimum(function, method, budget, tol):
     optimum = -8.0 if function is constrained_linear else 0.0
     options = FAST_SAO if method == "sao" else None
