@@ -9,14 +9,21 @@ whether another rule over the same 16 walks would have picked results that hold 
 - `score` (today's): the best robust score at chance 0.8;
 - `share`: the highest hold-out share, ties by the robust score;
 - `chance95`: the best robust score among those with at least 95 % of the 16 walks feasible (all of
-  them); if none, today's choice.
+  them); if none, today's choice;
+- `holdoutN` (with `--holdout-draws N`): today's rule on more walks, the best robust score over the
+  nominal walk and the first N draws of the same hold-out stream (`verify.holdout_choice`, as
+  `robust.holdout_draws = N` would choose): what a larger hold-out buys against the best of 5 noisy
+  estimates;
+- `oracle`: the candidate that holds most often on verify's 50 draws themselves (ties by its median
+  Z_f there). No run can use it, since it sees the draws it is judged on; it is the ceiling of any
+  choice among the top 5, and it walks every candidate.
 
 Each rule's pick is judged as `benchmarks/robust.py` judges a run's result: its share feasible with
 walking required and its median Z_f on verify's 50 draws (seed 12345, the verify setting). Today's
 pick is the run's row (robust.py walked it on those draws); any other pick is walked here. The
 rules see only the hold-out walks, never these draws.
 
-    python benchmarks/holdout_rule.py --configs zmp --seeds 0 1 2 3 4 --results benchmarks/results/holdout-rule.json
+    python benchmarks/holdout_rule.py --configs zmp --seeds 0 1 2 3 4 --rules score share chance95 oracle --results benchmarks/results/holdout-rule.json
 
 It reads the runs and rows `benchmarks/robust.py` made (`--out`, `--budget`). Each candidate walked
 here is kept in its run's directory (holdout-rule-SEQ-d50.json): an interrupted call loses at most
@@ -58,6 +65,23 @@ def verified(directory: Path, config: str, seed: int, budget: int, draws: int, t
     return out
 
 
+def holdout_pick(directory: Path, config: str, seed: int, budget: int, n_draws: int, threads: int,
+                 candidates: list[dict]) -> dict:
+    """The candidate today's rule keeps over the nominal walk and `n_draws` hold-out draws (the product's own
+    choice, verify.holdout_choice, at the verify setting); the choice is kept in the run's directory."""
+    cache = directory / f"holdout-rule-holdout{n_draws}.json"
+    if not cache.exists():
+        from types import SimpleNamespace
+
+        from gaitopt.config import load_config
+        from gaitopt.verify import holdout_choice
+
+        judged = load_config(None, {**CONFIGS[config], "budget": budget, "seed": seed}).problem("verify")
+        rows = [SimpleNamespace(seq=c["seq"], x=np.asarray(c["x"], dtype=float)) for c in candidates]
+        cache.write_text(json.dumps(holdout_choice(judged, rows, n_draws, nthread=threads)))
+    return json.loads(cache.read_text())["chosen"]
+
+
 def pick(candidates: list[dict], rule: str) -> dict:
     """The candidate a rule keeps, from its hold-out walks alone (the run's hold-out table's entries)."""
     def score(c):
@@ -75,6 +99,8 @@ def pick(candidates: list[dict], rule: str) -> dict:
 
 
 RULES = ("score", "share", "chance95")
+#: The rule that sees the judging draws (every candidate walked on them): the ceiling of the rules above.
+ORACLE = "oracle"
 
 
 def main() -> None:
@@ -85,6 +111,10 @@ def main() -> None:
     p.add_argument("--draws", type=int, default=50)
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--out", default="runs/bench-spaces")
+    p.add_argument("--rules", nargs="+", default=list(RULES), choices=[*RULES, ORACLE],
+                   help=f"the rules to judge ({ORACLE!r} walks every candidate of the top 5 on the draws)")
+    p.add_argument("--holdout-draws", type=int, default=None, metavar="N",
+                   help="also judge today's rule on the nominal walk and N hold-out draws (rule holdoutN)")
     p.add_argument("--results", default=None, help="also write each rule's picks here, JSON "
                    "(benchmarks/results/holdout-rule.json: benchmarks/spaces_section.py shows them)")
     args = p.parse_args()
@@ -103,10 +133,25 @@ def main() -> None:
             with RunDatabase.in_directory(directory, readonly=True) as db:
                 holdout = db.info()["holdout"]
             runs.append((seed, directory, holdout, rows.get(f"{config}-b{args.budget}-s{seed}-d{args.draws}")))
-        for rule in RULES:
-            picks = [(pick(h["candidates"], rule), h, seed, d, row) for seed, d, h, row in runs]
-            judged = [verified(d, config, seed, args.budget, args.draws, args.threads, c, row)
-                      for c, h, seed, d, row in picks]
+        rules = list(args.rules) + ([f"holdout{args.holdout_draws}"] if args.holdout_draws else [])
+        for rule in rules:
+            if rule.startswith("holdout"):
+                picks = [(holdout_pick(d, config, seed, args.budget, args.holdout_draws, args.threads, h["candidates"]),
+                          h, seed, d, row) for seed, d, h, row in runs]
+                judged = [verified(d, config, seed, args.budget, args.draws, args.threads, c, row)
+                          for c, h, seed, d, row in picks]
+            elif rule == ORACLE:
+                picks, judged = [], []
+                for seed, d, h, row in runs:
+                    walked = [(verified(d, config, seed, args.budget, args.draws, args.threads, c, row), c)
+                              for c in h["candidates"]]
+                    best = max(walked, key=lambda t: (t[0]["feasible_rate"], t[0]["forward_median_mm"], -t[1]["seq"]))
+                    picks.append((best[1], h, seed, d, row))
+                    judged.append(best[0])
+            else:
+                picks = [(pick(h["candidates"], rule), h, seed, d, row) for seed, d, h, row in runs]
+                judged = [verified(d, config, seed, args.budget, args.draws, args.threads, c, row)
+                          for c, h, seed, d, row in picks]
             held = [100 * j["feasible_rate"] for j in judged]
             same = sum(c["seq"] == h["chosen"]["seq"] for c, h, *_ in picks)
             results.append({"config": config, "budget": args.budget, "rule": rule, "seeds": args.seeds,

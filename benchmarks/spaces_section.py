@@ -197,7 +197,12 @@ def holdout_rule_bullet(results: list[dict], rows: list[dict]) -> list[str]:
     if today is None:
         return []
     base = statistics.median(today["feasible_rate"])
-    others = [(r["rule"], statistics.median(r["feasible_rate"]) - base) for r in results if r["rule"] != "score"]
+    others = [(r["rule"], statistics.median(r["feasible_rate"]) - base) for r in results
+              if r["rule"] not in ("score", "oracle")]
+    oracle = next((r for r in results if r["rule"] == "oracle"), None)
+    ceiling = (f" Had the choice seen the new draws themselves (`oracle`: the best of the 5 on them, which no run can "
+               f"do), the held share would be {spread(oracle['feasible_rate'], 100, '.0f')} %: the ceiling of any choice among the top 5."
+               if oracle else "")
     estimates = []
     for config in ("zmp", "zmp-gyro"):
         runs = [r for r in rows if r["config"] == config and r["budget"] == DEFAULT_BUDGET and r.get("walks_feasible_share") is not None]
@@ -209,7 +214,8 @@ def holdout_rule_bullet(results: list[dict], rows: list[dict]) -> list[str]:
             "estimate that flatters the open-loop results: median " + ", ".join(estimates) + " (the best of 5 noisy "
             "estimates, on one fixed set of 15 draws). Another rule on those walks, "
             + " or ".join(f"`{rule}`" for rule, _ in others) + " (benchmarks/holdout_rule.py), moves the median held share by "
-            + ", ".join(f"{100 * d:+.0f}" for _, d in others) + " points ([spaces.md](docs/benchmarks/spaces.md))."]
+            + ", ".join(f"{100 * d:+.0f}" for _, d in others) + " points ([spaces.md](docs/benchmarks/spaces.md))."
+            + ceiling]
 
 
 def without_factor_bullet(rows: list[dict], path: Path = WITHOUT_FACTOR) -> list[str]:
@@ -322,10 +328,12 @@ def per_seed_page(rows: list[dict]) -> list[str]:
                 "the best robust score among those that meet the chance constraint (`score`). `share` keeps the "
                 "highest share of those 16 walks feasible (ties by the score); `chance95` the best score among those "
                 "with all 16 feasible (today's pick when none is). Each pick is judged on the 50 new draws, as a "
-                "run's result is above; no rule sees them.", ""]
+                "run's result is above; no rule sees them, except `oracle`, which walks all 5 on them and keeps the "
+                "one that holds most often there: not a rule a run can use, but the ceiling of any choice among the "
+                "top 5.", ""]
         out += holdout_rule_lines(results)
         out += ["", "```sh", ".venv/bin/python benchmarks/holdout_rule.py --configs zmp --seeds 0 1 2 3 4 "
-                "--results benchmarks/results/holdout-rule.json", "```", ""]
+                "--rules score share chance95 oracle --results benchmarks/results/holdout-rule.json", "```", ""]
     return out
 
 
