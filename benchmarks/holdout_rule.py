@@ -23,7 +23,8 @@ walking required and its median Z_f on verify's 50 draws (seed 12345, the verify
 pick is the run's row (robust.py walked it on those draws); any other pick is walked here. The
 rules see only the hold-out walks, never these draws.
 
-    python benchmarks/holdout_rule.py --configs zmp --seeds 0 1 2 3 4 --rules score share chance95 oracle --results benchmarks/results/holdout-rule.json
+    python benchmarks/holdout_rule.py --configs zmp --seeds 0 1 2 3 4 --rules score share chance95 oracle --holdout-draws 45 \
+        --results benchmarks/results/holdout-rule.json
 
 It reads the runs and rows `benchmarks/robust.py` made (`--out`, `--budget`). Each candidate walked
 here is kept in its run's directory (holdout-rule-SEQ-d50.json): an interrupted call loses at most
@@ -125,7 +126,7 @@ def main() -> None:
     print("| config | rule | seeds | held on 50 new draws, walking required, % | median perturbed Z_f, mm | "
           "picks today's result |")
     print("| --- | --- | --- | --- | --- | --- |")
-    results = []
+    results, estimates = [], []
     for config in args.configs:
         runs = []
         for seed in args.seeds:
@@ -161,8 +162,42 @@ def main() -> None:
             print(f"| `{config}` | {rule} | {', '.join(map(str, args.seeds))} | {spread(held)} "
                   f"({' '.join(f'{h:.0f}' for h in held)}) | {spread([j['forward_median_mm'] for j in judged])} | "
                   f"{same} of {len(runs)} |", flush=True)
+        estimates += candidate_estimates(config, runs, args.draws, args.holdout_draws)
+    if estimates:
+        print("\nEach candidate walked on the new draws: its hold-out share on the 16 walks it was chosen on"
+              + (f", on the nominal walk and {args.holdout_draws} hold-out draws" if args.holdout_draws else "")
+              + f", and on the {args.draws} new draws (%):")
+        for e in estimates:
+            print(f"  {e['config']} seed {e['seed']} candidate {e['seq']}: {100 * e['holdout_share']:.0f}"
+                  + (f", {100 * e['holdout_n_share']:.0f}" if e.get("holdout_n_share") is not None else "")
+                  + f", {100 * e['verified_share']:.0f}")
     if args.results:
-        Path(args.results).write_text(json.dumps(results, indent=1) + "\n")
+        Path(args.results).write_text(json.dumps({"rules": results, "estimates": estimates}, indent=1) + "\n")
+
+
+def candidate_estimates(config: str, runs: list, draws: int, holdout_draws: int | None) -> list[dict]:
+    """Every top-5 candidate already judged on the new draws (its row, or this script's cache; nothing is walked):
+    its share feasible on the 16 hold-out walks, on the nominal walk and `holdout_draws` hold-out draws (when
+    that choice was made), and on the new draws. How far each estimate sits from the new draws' share."""
+    out = []
+    for seed, directory, holdout, row in runs:
+        longer = directory / f"holdout-rule-holdout{holdout_draws}.json"
+        longer = ({c["seq"]: c for c in json.loads(longer.read_text())["candidates"]}
+                  if holdout_draws and longer.exists() else {})
+        for c in holdout["candidates"]:
+            cache = directory / f"holdout-rule-{c['seq']}-d{draws}.json"
+            if row is not None and row["x"] == c["x"]:
+                share = row["verified_feasible_rate"]
+            elif cache.exists():
+                share = json.loads(cache.read_text())["feasible_rate"]
+            else:
+                continue
+            n = longer.get(c["seq"])
+            out.append({"config": config, "seed": seed, "seq": c["seq"],
+                        "holdout_share": c["score"]["walks_feasible_share"],
+                        "holdout_n_share": n["score"]["walks_feasible_share"] if n else None,
+                        "holdout_n_walks": n["score"]["n_walks"] if n else None, "verified_share": share})
+    return out
 
 if __name__ == "__main__":
     main()

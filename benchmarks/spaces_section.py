@@ -139,7 +139,31 @@ def median_of(rows: list[dict], config: str, key: str, budget: int = DEFAULT_BUD
 
 
 def holdout_rules() -> list[dict]:
-    return json.loads(HOLDOUT_RULES.read_text()) if HOLDOUT_RULES.exists() else []
+    """benchmarks/holdout_rule.py's rules, each with its picks judged on the new draws."""
+    data = json.loads(HOLDOUT_RULES.read_text()) if HOLDOUT_RULES.exists() else []
+    return data["rules"] if isinstance(data, dict) else data
+
+
+def holdout_estimates() -> list[dict]:
+    """benchmarks/holdout_rule.py's candidates judged on the new draws, with their hold-out shares."""
+    data = json.loads(HOLDOUT_RULES.read_text()) if HOLDOUT_RULES.exists() else {}
+    return data.get("estimates", []) if isinstance(data, dict) else []
+
+
+def estimate_sentence(estimates: list[dict]) -> str:
+    """How far the hold-out's share sits above the new draws' for the candidates walked on both, on the 16
+    walks a run chooses on and on the longer hold-out; "" without estimates."""
+    if not estimates:
+        return ""
+    short = [100 * (e["holdout_share"] - e["verified_share"]) for e in estimates]
+    longer = [e for e in estimates if e.get("holdout_n_share") is not None]
+    text = (f" Over the {len(short)} top-5 candidates walked on the new draws ({len({(e['config'], e['seed']) for e in estimates})} "
+            f"runs), the 16 walks put the share {spread(short, fmt='+.0f')} points above the new draws'")
+    if longer:
+        diff = [100 * (e["holdout_n_share"] - e["verified_share"]) for e in longer]
+        text += (f"; the nominal walk and {longer[0]['holdout_n_walks'] - 1} hold-out draws of the same stream, "
+                 f"{spread(diff, fmt='+.0f')} points ({len(longer)} candidates)")
+    return text + "."
 
 
 def holdout_rule_lines(results: list[dict]) -> list[str]:
@@ -215,7 +239,7 @@ def holdout_rule_bullet(results: list[dict], rows: list[dict]) -> list[str]:
             "estimates, on one fixed set of 15 draws). Another rule on those walks, "
             + " or ".join(f"`{rule}`" for rule, _ in others) + " (benchmarks/holdout_rule.py), moves the median held share by "
             + ", ".join(f"{100 * d:+.0f}" for _, d in others) + " points ([spaces.md](docs/benchmarks/spaces.md))."
-            + ceiling]
+            + ceiling + estimate_sentence(holdout_estimates())]
 
 
 def without_factor_bullet(rows: list[dict], path: Path = WITHOUT_FACTOR) -> list[str]:
@@ -327,13 +351,14 @@ def per_seed_page(rows: list[dict]) -> list[str]:
                 "A run ends by walking its 5 best candidates on the nominal walk and 15 hold-out draws and keeping "
                 "the best robust score among those that meet the chance constraint (`score`). `share` keeps the "
                 "highest share of those 16 walks feasible (ties by the score); `chance95` the best score among those "
-                "with all 16 feasible (today's pick when none is). Each pick is judged on the 50 new draws, as a "
+                "with all 16 feasible (today's pick when none is); `holdout45` today's rule on 46 walks, the nominal one and "
+                "the first 45 draws of the same hold-out stream. Each pick is judged on the 50 new draws, as a "
                 "run's result is above; no rule sees them, except `oracle`, which walks all 5 on them and keeps the "
                 "one that holds most often there: not a rule a run can use, but the ceiling of any choice among the "
                 "top 5.", ""]
         out += holdout_rule_lines(results)
         out += ["", "```sh", ".venv/bin/python benchmarks/holdout_rule.py --configs zmp --seeds 0 1 2 3 4 "
-                "--rules score share chance95 oracle --results benchmarks/results/holdout-rule.json", "```", ""]
+                "--rules score share chance95 oracle --holdout-draws 45 --results benchmarks/results/holdout-rule.json", "```", ""]
     return out
 
 
