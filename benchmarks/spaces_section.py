@@ -35,6 +35,8 @@ NEXT_HEADING = "## Is the slip rule right?"
 #: Issue 37's targets for the default (median of seeds 0-4 at the demo's budget, 50 new draws).
 TARGET_HELD, TARGET_SURVIVAL, TARGET_FORWARD_MM = 0.95, 0.98, 200.0
 DEFAULT_BUDGET = 600
+#: The budget curve's "still improving": a median gain of at least 5 points held, or of 10 mm perturbed Z_f.
+HELD_GAIN, FORWARD_GAIN_MM = 0.05, 10.0
 #: Each config in the order of the tables, with what it is (benchmarks/robust.py's CONFIGS).
 LABELS = {
     "zmp-default": "placo's default walk, not searched",
@@ -150,22 +152,6 @@ def holdout_estimates() -> list[dict]:
     return data.get("estimates", []) if isinstance(data, dict) else []
 
 
-def estimate_sentence(estimates: list[dict]) -> str:
-    """How far the hold-out's share sits above the new draws' for the candidates walked on both, on the 16
-    walks a run chooses on and on the longer hold-out; "" without estimates."""
-    if not estimates:
-        return ""
-    short = [100 * (e["holdout_share"] - e["verified_share"]) for e in estimates]
-    longer = [e for e in estimates if e.get("holdout_n_share") is not None]
-    text = (f" Over the {len(short)} top-5 candidates walked on the new draws ({len({(e['config'], e['seed']) for e in estimates})} "
-            f"runs), the 16 walks put the share {spread(short, fmt='+.0f')} points above the new draws'")
-    if longer:
-        diff = [100 * (e["holdout_n_share"] - e["verified_share"]) for e in longer]
-        text += (f"; the nominal walk and {longer[0]['holdout_n_walks'] - 1} hold-out draws of the same stream, "
-                 f"{spread(diff, fmt='+.0f')} points ({len(longer)} candidates)")
-    return text + "."
-
-
 def holdout_rule_lines(results: list[dict]) -> list[str]:
     """The table of benchmarks/holdout_rule.py: each final-choice rule's picks, judged on the 50 new draws."""
     lines = ["| config | walks | rule | seeds | held, walking required, % (each seed) | median perturbed Z_f, mm | "
@@ -194,10 +180,22 @@ def budget_curve_bullet(rows: list[dict], config: str = "zmp", curve_seeds=(0, 1
         rs = [r for r in runs if r["budget"] == b and r["seed"] in seeds]
         parts.append(f"{b} walks {spread([r['verified_feasible_rate'] for r in rs], 100, '.0f')} % held at "
                      f"{spread([r['verified_forward_median_mm'] for r in rs])} mm")
+    held = {b: statistics.median(r["verified_feasible_rate"] for r in runs if r["budget"] == b and r["seed"] in seeds)
+            for b in budgets}
+    far = {b: statistics.median(r["verified_forward_median_mm"] for r in runs if r["budget"] == b and r["seed"] in seeds)
+           for b in budgets}
+    # Where the curve stops improving: the first budget past which the median held share gains less than
+    # HELD_GAIN (a share of 50 draws moves in steps of 2 points, and seeds spread by 10-30).
+    flat = next((a for a, b in zip(budgets, budgets[1:]) if held[b] - held[a] < HELD_GAIN), None)
+    verdict = (f" The held share stops improving at {flat} walks ({100 * held[flat]:.0f} %, then "
+               + ", ".join(f"{100 * held[b]:.0f} % at {b}" for b in budgets if b > flat) + "), while the median "
+               "perturbed Z_f " + ("still grows" if far[budgets[-1]] - far[flat] >= FORWARD_GAIN_MM else "does not grow")
+               + f" ({far[flat]:.1f} mm at {flat}, {far[budgets[-1]]:.1f} mm at {budgets[-1]})."
+               if flat is not None else f" The held share still improves up to {budgets[-1]} walks.")
     missing = [f"{b} walks seed{'s' * (len(left) > 1)} {', '.join(map(str, left))}" for b in budgets_asked
                if (left := sorted(set(curve_seeds) - {r["seed"] for r in runs if r["budget"] == b}))]
     return [f"- The budget curve (`{config}`, seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}, "
-            f"{'those' if len(seeds) > 1 else 'the one'} every budget has): " + "; ".join(parts) + "."
+            f"{'those' if len(seeds) > 1 else 'the one'} every budget has): " + "; ".join(parts) + "." + verdict
             + (f" Still to run: {'; '.join(missing)}." if missing else "")]
 
 
@@ -207,16 +205,16 @@ def own_time_bullet(rows: list[dict]) -> list[str]:
     if not timed:
         return []
     shares = [100 * v for _, v in timed]
-    runs = ", ".join(sorted({f"`{r['config']}` {r['budget']}" for r, _ in timed}))
     spread_text = f"{shares[0]:.1f} %" if len(shares) == 1 else f"{min(shares):.1f}-{max(shares):.1f} %"
     return [f"- The search's own time, sao's process plus the walk engine's planning, was {spread_text} of the "
-            f"walks' in the {len(timed)} {'runs that record' if len(timed) > 1 else 'run that records'} CPU seconds ({runs}; the "
-            "target: at most 20 %); CPU, not wall, so the host's load does not count."]
+            f"walks' in the {len(timed)} {'runs that record' if len(timed) > 1 else 'run that records'} CPU seconds "
+            "(spaces.md's last column; the target: at most 20 %); CPU, not wall, so the host's load does not count."]
 
 
-def holdout_rule_bullet(results: list[dict], rows: list[dict]) -> list[str]:
-    """How the result is chosen: its own estimate (the 16 hold-out walks it was chosen on) against the 50 new draws,
-    and what another rule among the top 5 would have changed (benchmarks/holdout_rule.py)."""
+def holdout_rule_bullet(results: list[dict], estimates: list[dict]) -> list[str]:
+    """How the result is chosen, and whether that limits it: how far the hold-out's share sits from the new draws'
+    for the candidates walked on both (on the 16 walks a run chooses on, and on the longer hold-out), what the
+    other rules among the top 5 change, and the ceiling of any choice (benchmarks/holdout_rule.py)."""
     today = next((r for r in results if r["rule"] == "score"), None)
     if today is None:
         return []
@@ -224,22 +222,24 @@ def holdout_rule_bullet(results: list[dict], rows: list[dict]) -> list[str]:
     others = [(r["rule"], statistics.median(r["feasible_rate"]) - base) for r in results
               if r["rule"] not in ("score", "oracle")]
     oracle = next((r for r in results if r["rule"] == "oracle"), None)
-    ceiling = (f" Had the choice seen the new draws themselves (`oracle`: the best of the 5 on them, which no run can "
-               f"do), the held share would be {spread(oracle['feasible_rate'], 100, '.0f')} %: the ceiling of any choice among the top 5."
-               if oracle else "")
-    estimates = []
-    for config in ("zmp", "zmp-gyro"):
-        runs = [r for r in rows if r["config"] == config and r["budget"] == DEFAULT_BUDGET and r.get("walks_feasible_share") is not None]
-        if runs:
-            estimates.append(f"`{config}` {100 * statistics.median(r['walks_feasible_share'] for r in runs):.0f} % of "
-                             f"those against {100 * statistics.median(r['verified_feasible_rate'] for r in runs):.0f} % of "
-                             "the new draws")
-    return ["- The result is the best of the search's top 5 on 16 hold-out walks (the nominal one and 15 draws), an "
-            "estimate that flatters the open-loop results: median " + ", ".join(estimates) + " (the best of 5 noisy "
-            "estimates, on one fixed set of 15 draws). Another rule on those walks, "
-            + " or ".join(f"`{rule}`" for rule, _ in others) + " (benchmarks/holdout_rule.py), moves the median held share by "
-            + ", ".join(f"{100 * d:+.0f}" for _, d in others) + " points ([spaces.md](docs/benchmarks/spaces.md))."
-            + ceiling + estimate_sentence(holdout_estimates())]
+    text = ("- The choice of the result is not what limits it. A run keeps the best of its top 5 on 16 hold-out walks "
+            "(the nominal one and 15 draws of one fixed stream), which flatter")
+    if estimates:
+        short = [100 * (e["holdout_share"] - e["verified_share"]) for e in estimates]
+        text += (f": the {len(short)} top-5 candidates of {len({(e['config'], e['seed']) for e in estimates})} `zmp` runs, "
+                 f"all walked on the new draws, had a 16-walk share {spread(short, fmt='+.0f')} points above their share "
+                 "of the new draws")
+        longer = [e for e in estimates if e.get("holdout_n_share") is not None]
+        if longer:
+            diff = [100 * (e["holdout_n_share"] - e["verified_share"]) for e in longer]
+            text += (f", a {longer[0]['holdout_n_walks']}-walk share (the stream's first {longer[0]['holdout_n_walks'] - 1} "
+                     f"draws) {spread(diff, fmt='+.0f')}")
+    text += (". But " + ", ".join(f"`{rule}`" for rule, _ in others) + " move the median held share by "
+             + ", ".join(f"{100 * d:+.0f}" for _, d in others) + " points")
+    if oracle:
+        text += (f", and the best of the 5 on the new draws themselves (`oracle`, which no run can do) holds on "
+                 f"{spread(oracle['feasible_rate'], 100, '.0f')} %, short of {TARGET_HELD * 100:.0f} % too")
+    return [text + " (benchmarks/holdout_rule.py; [spaces.md](docs/benchmarks/spaces.md))."]
 
 
 def without_factor_bullet(rows: list[dict], path: Path = WITHOUT_FACTOR) -> list[str]:
@@ -277,7 +277,7 @@ def section(rows: list[dict]) -> list[str]:
     eq1_gyro_text = (f", with the gyro (`gyro`, {n_eq1_gyro} seed{'s' * (n_eq1_gyro > 1)}) {eq1_gyro * 100:.0f} % at "
                      f"{eq1_gyro_forward:.1f} mm" if n_eq1_gyro else "")
     unmet = [f"{what} (median {got})" for what, ok, got in (
-        (f"{TARGET_HELD * 100:.0f} % held with walking required", held >= TARGET_HELD, f"{held * 100:.0f} %"),
+        (f"{TARGET_HELD * 100:.0f} % held", held >= TARGET_HELD, f"{held * 100:.0f} %"),
         (f"{TARGET_SURVIVAL * 100:.0f} % surviving", survival >= TARGET_SURVIVAL, f"{survival * 100:.0f} %"),
         (f"{TARGET_FORWARD_MM:.0f} mm median perturbed Z_f", forward >= TARGET_FORWARD_MM, f"{forward:.1f} mm"))
         if not ok]
@@ -309,7 +309,7 @@ def section(rows: list[dict]) -> list[str]:
             *without_factor_bullet(rows),
             *budget_curve_bullet(rows),
             *own_time_bullet(rows),
-            *holdout_rule_bullet(holdout_rules(), rows),
+            *holdout_rule_bullet(holdout_rules(), holdout_estimates()),
             "",
             "```sh",
             ".venv/bin/python benchmarks/robust.py --configs zmp --seeds 0 --budget 600 --draws 50 --workers 2 "
