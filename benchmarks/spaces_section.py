@@ -191,7 +191,10 @@ def budget_curve_bullet(rows: list[dict], config: str = "zmp", curve_seeds=(0, 1
                + ", ".join(f"{100 * held[b]:.0f} % at {b}" for b in budgets if b > flat) + "), while the median "
                "perturbed Z_f " + ("still grows" if far[budgets[-1]] - far[flat] >= FORWARD_GAIN_MM else "does not grow")
                + f" ({far[flat]:.1f} mm at {flat}, {far[budgets[-1]]:.1f} mm at {budgets[-1]})."
-               if flat is not None else f" The held share still improves up to {budgets[-1]} walks.")
+               if flat is not None else
+               f" The held share still improves up to {budgets[-1]} walks, so the issue's next point, {4 * budgets[-1]} "
+               f"walks, is to run: about {4 * min(r['search_s'] for r in runs if r['budget'] == budgets[-1]) / 3600:.1f} h of "
+               "search a seed on this host, in resumable pieces.")
     missing = [f"{b} walks seed{'s' * (len(left) > 1)} {', '.join(map(str, left))}" for b in budgets_asked
                if (left := sorted(set(curve_seeds) - {r["seed"] for r in runs if r["budget"] == b}))]
     return [f"- The budget curve (`{config}`, seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}, "
@@ -206,9 +209,9 @@ def own_time_bullet(rows: list[dict]) -> list[str]:
         return []
     shares = [100 * v for _, v in timed]
     spread_text = f"{shares[0]:.1f} %" if len(shares) == 1 else f"{min(shares):.1f}-{max(shares):.1f} %"
-    return [f"- The search's own time, sao's process plus the walk engine's planning, was {spread_text} of the "
-            f"walks' in the {len(timed)} {'runs that record' if len(timed) > 1 else 'run that records'} CPU seconds "
-            "(spaces.md's last column; the target: at most 20 %); CPU, not wall, so the host's load does not count."]
+    return [f"- The search's own CPU (sao's process plus the walk engine's planning) was {spread_text} of the walks' "
+            f"in the {len(timed)} {'runs that record' if len(timed) > 1 else 'run that records'} it (the target: at most "
+            "20 %; CPU, not wall, so the host's load does not count)."]
 
 
 def holdout_rule_bullet(results: list[dict], estimates: list[dict]) -> list[str]:
@@ -243,27 +246,33 @@ def holdout_rule_bullet(results: list[dict], estimates: list[dict]) -> list[str]
 
 
 def without_factor_bullet(rows: list[dict], path: Path = WITHOUT_FACTOR) -> list[str]:
-    """What limits the held share: the rows' held share on verify's draws with trim (or another factor) taken away."""
+    """What limits the held share: the rows' held share on verify's draws with trim (or another factor) taken away,
+    the open-loop default's first, then the gyro's where they were walked so."""
     if not path.exists():
         return []
     results = json.loads(path.read_text())
     by_key = {f"{r['config']}-b{r['budget']}-s{r['seed']}-d50": r for r in rows}
-    keys = [k for k in results if k in by_key]
-    if not keys:
-        return []
     names = {"without-trim": "with no trim error", "without-friction": "on a floor of the nominal friction",
              "trim-x0.5": "with trims within +-0.5 deg"}
-    parts = []
-    for variant in next(iter(results.values())):
-        held = [results[k][variant]["feasible_rate"] for k in keys if variant in results[k]]
-        parts.append(f"{names.get(variant, variant)} {spread(held, 100, '.0f')} %")
-    base = spread([by_key[k]["verified_feasible_rate"] for k in keys], 100, ".0f")
-    configs = sorted({by_key[k]["config"] for k in keys})
-    return [f"- What limits the held share is trim: the same results on the same 50 draws ({', '.join(configs)}, "
-            f"{len(keys)} seeds) hold on {base} % as drawn, " + "; ".join(parts)
-            + " (benchmarks/without_factor.py). A 1 deg trim of one servo turns a walk by up to 6.6 deg "
+
+    def figures(config: str) -> tuple[int, str]:
+        keys = [k for k in results if k in by_key and by_key[k]["config"] == config]
+        if not keys:
+            return 0, ""
+        parts = [f"{names.get(v, v)} {spread([results[k][v]['feasible_rate'] for k in keys if v in results[k]], 100, '.0f')} %"
+                 for v in results[keys[0]]]
+        base = spread([by_key[k]["verified_feasible_rate"] for k in keys], 100, ".0f")
+        return len(keys), f"{base} % as drawn, " + "; ".join(parts)
+
+    n, text = figures("zmp")
+    if not n:
+        return []
+    n_gyro, gyro = figures("zmp-gyro")
+    return [f"- What limits the held share is trim: the same results on the same 50 draws (`zmp`, {n} seeds) hold on "
+            f"{text} (benchmarks/without_factor.py). A 1 deg trim of one servo turns a walk by up to 6.6 deg "
             "(benchmarks/trim_sensitivity.py), and an open-loop walk cannot sense the turn; "
-            "[real-robot.md](docs/real-robot.md) says which trims to set first."]
+            "[real-robot.md](docs/real-robot.md) says which trims to set first."
+            + (f" With the gyro (`zmp-gyro`, {n_gyro} seeds): {gyro}." if n_gyro else "")]
 
 
 def section(rows: list[dict]) -> list[str]:
