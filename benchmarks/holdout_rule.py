@@ -199,5 +199,6 @@ def candidate_estimates(config: str, runs: list, draws: int, holdout_draws: int 
                         "holdout_n_walks": n["score"]["n_walks"] if n else None, "verified_share": share})
     return out
 
+
 if __name__ == "__main__":
     main()

@@ -35,7 +35,8 @@ NEXT_HEADING = "## Is the slip rule right?"
 #: Issue 37's targets for the default (median of seeds 0-4 at the demo's budget, 50 new draws).
 TARGET_HELD, TARGET_SURVIVAL, TARGET_FORWARD_MM = 0.95, 0.98, 200.0
 DEFAULT_BUDGET = 600
-#: The budget curve's "still improving": a median gain of at least 5 points held, or of 10 mm perturbed Z_f.
+#: The budget curve: the held share still improves while its median gains at least 5 points from one budget to
+#: the next, and the median perturbed Z_f still grows while it gains at least 10 mm.
 HELD_GAIN, FORWARD_GAIN_MM = 0.05, 10.0
 #: Each config in the order of the tables, with what it is (benchmarks/robust.py's CONFIGS).
 LABELS = {
