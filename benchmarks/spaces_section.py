@@ -246,34 +246,68 @@ def holdout_rule_bullet(results: list[dict], estimates: list[dict]) -> list[str]
     return [text + " (benchmarks/holdout_rule.py; [spaces.md](docs/benchmarks/spaces.md))."]
 
 
-def without_factor_bullet(rows: list[dict], path: Path = WITHOUT_FACTOR) -> list[str]:
-    """What limits the held share: the rows' held share on verify's draws with trim (or another factor) taken away,
-    the open-loop default's first, then the gyro's where they were walked so."""
+#: benchmarks/without_factor.py's variants, as the pages name them.
+VARIANT_NAMES = {"without-trim": "no trim error", "without-friction": "nominal friction",
+                 "trim-x0.5": "trims within +-0.5 deg"}
+
+
+def without_factor_results(rows: list[dict], path: Path = WITHOUT_FACTOR) -> tuple[dict, dict]:
+    """benchmarks/without_factor.py's results (row key -> variant -> figures) of the rows here, and those rows by key."""
     if not path.exists():
-        return []
+        return {}, {}
     results = json.loads(path.read_text())
     by_key = {f"{r['config']}-b{r['budget']}-s{r['seed']}-d50": r for r in rows}
-    names = {"without-trim": "with no trim error", "without-friction": "on a floor of the nominal friction",
-             "trim-x0.5": "with trims within +-0.5 deg"}
+    return {k: v for k, v in results.items() if k in by_key}, by_key
 
-    def figures(config: str) -> tuple[int, str]:
-        keys = [k for k in results if k in by_key and by_key[k]["config"] == config]
+
+def without_factor_bullet(rows: list[dict]) -> list[str]:
+    """What limits the held share: the rows' median held share on verify's draws as drawn and with trim (or another
+    factor) taken away, the open-loop default's and the gyro's (each seed: spaces.md)."""
+    results, by_key = without_factor_results(rows)
+
+    def medians(config: str) -> tuple[int, list[str], list[float]]:
+        keys = [k for k in results if by_key[k]["config"] == config]
         if not keys:
-            return 0, ""
-        parts = [f"{names.get(v, v)} {spread([results[k][v]['feasible_rate'] for k in keys if v in results[k]], 100, '.0f')} %"
-                 for v in results[keys[0]]]
-        base = spread([by_key[k]["verified_feasible_rate"] for k in keys], 100, ".0f")
-        return len(keys), f"{base} % as drawn, " + "; ".join(parts)
+            return 0, [], []
+        variants = list(results[keys[0]])
+        held = [statistics.median(by_key[k]["verified_feasible_rate"] for k in keys)]
+        held += [statistics.median(results[k][v]["feasible_rate"] for k in keys if v in results[k]) for v in variants]
+        return len(keys), variants, held
 
-    n, text = figures("zmp")
+    n, variants, held = medians("zmp")
     if not n:
         return []
-    n_gyro, gyro = figures("zmp-gyro")
-    return [f"- What limits the held share is trim: the same results on the same 50 draws (`zmp`, {n} seeds) hold on "
-            f"{text} (benchmarks/without_factor.py). A 1 deg trim of one servo turns a walk by up to 6.6 deg "
-            "(benchmarks/trim_sensitivity.py), and an open-loop walk cannot sense the turn; "
-            "[real-robot.md](docs/real-robot.md) says which trims to set first."
-            + (f" With the gyro (`zmp-gyro`, {n_gyro} seeds): {gyro}." if n_gyro else "")]
+    n_gyro, _, gyro = medians("zmp-gyro")
+    names = " / ".join(["as drawn"] + [VARIANT_NAMES.get(v, v) for v in variants])
+    shares = lambda v: " / ".join(f"{100 * h:.0f}" for h in v)  # noqa: E731
+    return [f"- What limits the held share is trim. The same results on the same 50 draws, {names}, hold on "
+            f"{shares(held)} % in the median of `zmp`'s {n} seeds"
+            + (f", {shares(gyro)} % of `zmp-gyro`'s {n_gyro}" if n_gyro else "")
+            + " (benchmarks/without_factor.py; each seed: spaces.md). A 1 deg trim of one servo turns a walk by up to "
+            "6.6 deg (benchmarks/trim_sensitivity.py), which an open loop cannot sense ([real-robot.md](docs/real-robot.md): "
+            "which trims to set first)."]
+
+
+def without_factor_table(rows: list[dict]) -> list[str]:
+    """Each row's held share on verify's 50 draws as drawn and with each factor taken away (spaces.md)."""
+    results, by_key = without_factor_results(rows)
+    if not results:
+        return []
+    variants = list(next(iter(results.values())))
+    lines = ["## What limits the held share: one factor taken away", "",
+             "Each result walked again on the same 50 draws with one factor of error put back to nominal, or the "
+             "drawn trims halved, the rest as drawn (held with walking required; surviving in brackets).", "",
+             "| row | as drawn | " + " | ".join(VARIANT_NAMES.get(v, v) for v in variants) + " |",
+             "| --- | --- | " + " | ".join("---" for _ in variants) + " |"]
+    for k, figures in results.items():
+        r = by_key[k]
+        cells = [f"{100 * r['verified_feasible_rate']:.0f} % ({100 * r['verified_survival_rate']:.0f} %)"]
+        cells += [f"{100 * figures[v]['feasible_rate']:.0f} % ({100 * figures[v]['survival_rate']:.0f} %)"
+                  if v in figures else "-" for v in variants]
+        lines.append(f"| `{r['config']}` seed {r['seed']} | " + " | ".join(cells) + " |")
+    return lines + ["", "```sh", ".venv/bin/python benchmarks/without_factor.py --rows " + " ".join(results)
+                    + " --without trim friction --trim-scales 0.5 --save benchmarks/results/without-factor.json",
+                    "```", ""]
 
 
 def section(rows: list[dict]) -> list[str]:
@@ -294,20 +328,20 @@ def section(rows: list[dict]) -> list[str]:
     engine = [r for r in rows if r["config"] == "zmp" and r["budget"] == DEFAULT_BUDGET]
     gyro_held, n_gyro = median_of(rows, "zmp-gyro", "verified_feasible_rate")
     gyro_forward, _ = median_of(rows, "zmp-gyro", "verified_forward_median_mm")
-    gyro = (f" With the gyro (`zmp-gyro`, {n_gyro} seeds, for a robot that has one) the walk engine's results hold "
+    gyro = (f" On a robot with a gyro (`zmp-gyro`, {n_gyro} seeds) the walk engine's results hold "
             f"on {gyro_held * 100:.0f} % at {gyro_forward:.1f} mm." if n_gyro else "")
     heading_held, n_heading = median_of(rows, "zmp-heading", "verified_feasible_rate")
     heading_forward, _ = median_of(rows, "zmp-heading", "verified_forward_median_mm")
-    gyro += (f" With heading hold as well (`zmp-heading`, {n_heading} seed{'s' * (n_heading > 1)}, a gyro with a yaw "
-             f"axis) on {heading_held * 100:.0f} % at {heading_forward:.1f} mm." if n_heading else "")
+    gyro += (f" With heading hold as well (`zmp-heading`, {n_heading} seed{'s' * (n_heading > 1)}) "
+             f"on {heading_held * 100:.0f} % at {heading_forward:.1f} mm." if n_heading else "")
     out = [HEADING, "",
            f"The walk engine's, so it is the default since 2026-12-23: over {n} seeds at {DEFAULT_BUDGET} walks, sao on "
-           f"its seven parameters found gaits that hold on {held * 100:.0f} % (median) of 50 new draws with walking "
+           f"its seven parameters found gaits that hold on {held * 100:.0f} % of 50 new draws with walking "
            f"required, at a median perturbed Z_f of {forward:.1f} mm; on Eq. 1's 16 coefficients ({n_eq1} seeds) "
-           f"{eq1 * 100:.0f} % at {eq1_forward:.1f} mm{eq1_gyro_text}.{gyro} Toed foot, sao, searched at RK4 2.5 ms, the result chosen "
-           "among the top 5 on 15 hold-out draws, judged on 50 new draws (seed 12345) at RK4 1 ms; 2026-12-23/24 on "
-           "one host (a verify walk 2.4-2.6 s idle). Median [min - max] over the seeds; every seed's row, its parameters and "
-           "what broke it: [spaces.md](docs/benchmarks/spaces.md).", ""]
+           f"{eq1 * 100:.0f} % at {eq1_forward:.1f} mm{eq1_gyro_text}.{gyro} Toed foot, sao, searched at RK4 2.5 ms, chosen among the "
+           "top 5 on 15 hold-out draws, judged on 50 new draws (seed 12345) at RK4 1 ms; one host, 2026-12-23/24 (a "
+           "verify walk 2.4-2.6 s idle). Median [min - max] over the seeds; each seed: "
+           "[spaces.md](docs/benchmarks/spaces.md).", ""]
     out += summary_table(rows)
     out += ["",
             "- **Not met** (issue 37's targets for the default): " + ("; ".join(unmet) if unmet else "none") + ".",
@@ -347,6 +381,7 @@ def per_seed_page(rows: list[dict]) -> list[str]:
             "walk further do not hold less often, so the held share is not being traded for distance; the configs sit "
             "apart, the seeds of one config spread along both axes. Runs judged under another error than a stock "
             "robot's (`zmp-trim05`) are not drawn.", ""]
+    out += without_factor_table(rows)
     out += ["", "The walk engine's results (" + ", ".join(ENGINE_NAMES) + "):", ""]
     for r in rows:
         if r["config"].startswith("zmp") and r["config"] != "zmp-default":
