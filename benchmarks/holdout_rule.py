@@ -134,25 +134,28 @@ def main() -> None:
             with RunDatabase.in_directory(directory, readonly=True) as db:
                 holdout = db.info()["holdout"]
             runs.append((seed, directory, holdout, rows.get(f"{config}-b{args.budget}-s{seed}-d{args.draws}")))
+
+        def judge(c, seed, d, row):
+            return verified(d, config, seed, args.budget, args.draws, args.threads, c, row)
+
+        def held_most(seed, d, h, row):
+            """The candidate that holds most often on the new draws (every one judged there)."""
+            def on_draws(c):
+                j = judge(c, seed, d, row)
+                return j["feasible_rate"], j["forward_median_mm"], -c["seq"]
+            return max(h["candidates"], key=on_draws)
+
         rules = list(args.rules) + ([f"holdout{args.holdout_draws}"] if args.holdout_draws else [])
         for rule in rules:
-            if rule.startswith("holdout"):
-                picks = [(holdout_pick(d, config, seed, args.budget, args.holdout_draws, args.threads, h["candidates"]),
-                          h, seed, d, row) for seed, d, h, row in runs]
-                judged = [verified(d, config, seed, args.budget, args.draws, args.threads, c, row)
-                          for c, h, seed, d, row in picks]
-            elif rule == ORACLE:
-                picks, judged = [], []
-                for seed, d, h, row in runs:
-                    walked = [(verified(d, config, seed, args.budget, args.draws, args.threads, c, row), c)
-                              for c in h["candidates"]]
-                    best = max(walked, key=lambda t: (t[0]["feasible_rate"], t[0]["forward_median_mm"], -t[1]["seq"]))
-                    picks.append((best[1], h, seed, d, row))
-                    judged.append(best[0])
+            if rule == ORACLE:
+                chosen = [held_most(*run) for run in runs]
+            elif rule.startswith("holdout"):
+                chosen = [holdout_pick(d, config, seed, args.budget, args.holdout_draws, args.threads, h["candidates"])
+                          for seed, d, h, row in runs]
             else:
-                picks = [(pick(h["candidates"], rule), h, seed, d, row) for seed, d, h, row in runs]
-                judged = [verified(d, config, seed, args.budget, args.draws, args.threads, c, row)
-                          for c, h, seed, d, row in picks]
+                chosen = [pick(h["candidates"], rule) for seed, d, h, row in runs]
+            picks = [(c, h, seed, d, row) for c, (seed, d, h, row) in zip(chosen, runs)]
+            judged = [judge(c, seed, d, row) for c, h, seed, d, row in picks]
             held = [100 * j["feasible_rate"] for j in judged]
             same = sum(c["seq"] == h["chosen"]["seq"] for c, h, *_ in picks)
             results.append({"config": config, "budget": args.budget, "rule": rule, "seeds": args.seeds,
