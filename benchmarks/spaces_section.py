@@ -141,16 +141,11 @@ def median_of(rows: list[dict], config: str, key: str, budget: int = DEFAULT_BUD
     return (statistics.median(v) if v else float("nan")), len(v)
 
 
-def holdout_rules() -> list[dict]:
-    """benchmarks/holdout_rule.py's rules, each with its picks judged on the new draws."""
+def holdout_results() -> tuple[list[dict], list[dict]]:
+    """benchmarks/holdout_rule.py's rules (each with its picks judged on the new draws) and its candidates judged
+    there with their hold-out shares; an older file is the rules alone."""
     data = json.loads(HOLDOUT_RULES.read_text()) if HOLDOUT_RULES.exists() else []
-    return data["rules"] if isinstance(data, dict) else data
-
-
-def holdout_estimates() -> list[dict]:
-    """benchmarks/holdout_rule.py's candidates judged on the new draws, with their hold-out shares."""
-    data = json.loads(HOLDOUT_RULES.read_text()) if HOLDOUT_RULES.exists() else {}
-    return data.get("estimates", []) if isinstance(data, dict) else []
+    return (data["rules"], data.get("estimates", [])) if isinstance(data, dict) else (data, [])
 
 
 def holdout_rule_lines(results: list[dict]) -> list[str]:
@@ -353,7 +348,7 @@ def section(rows: list[dict]) -> list[str]:
             *without_factor_bullet(rows),
             *budget_curve_bullet(rows),
             *own_time_bullet(rows),
-            *holdout_rule_bullet(holdout_rules(), holdout_estimates()),
+            *holdout_rule_bullet(*holdout_results()),
             "",
             "```sh",
             ".venv/bin/python benchmarks/robust.py --configs zmp --seeds 0 --budget 600 --draws 50 --workers 2 "
@@ -390,7 +385,7 @@ def per_seed_page(rows: list[dict]) -> list[str]:
                      if len(r["x"]) > len(ENGINE_NAMES) else "")
             out.append(f"- `{r['config']}` {r['budget']} walks, seed {r['seed']}: {values}{gains}")
     out.append("")
-    results = holdout_rules()
+    results, _ = holdout_results()
     if results:
         out += ["## How the result is chosen among the top 5", "",
                 "A run ends by walking its 5 best candidates on the nominal walk and 15 hold-out draws and keeping "
