@@ -43,16 +43,18 @@ def cpu_s(who: int = resource.RUSAGE_SELF) -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def verify_draw_walks(judged, x, draws: int, threads: int) -> list[dict]:
+def verify_draw_walks(judged, x, draws: int, threads: int, change=None) -> list[dict]:
     """x walked on the first `draws` of verify's perturbations (its seed, VERIFY_SEED, of the problem's own
     ranges) under `judged` (a problem at the verify setting, scored as a single walk): the walks `gaitopt
-    verify` judges, scored."""
+    verify` judges, scored. `change(perturbations)`, if given, returns the list walked instead."""
     from gaitopt.simulation.perturbations import draw_perturbations
     from gaitopt.verify import VERIFY_SEED
 
     judged = judged.single_walk()
     sim = judged.simulator()
     perturbations = draw_perturbations(draws, sim.model.nbody, sim.model.nu, VERIFY_SEED, judged.perturbation_ranges)
+    if change is not None:
+        perturbations = change(perturbations)
     return judged.score_walks(sim.walk_batch([np.asarray(x, dtype=float)] * draws, nthread=threads,
                                              perturbations=perturbations))
 

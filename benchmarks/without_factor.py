@@ -27,10 +27,11 @@ from pathlib import Path
 
 import numpy as np
 
+from _runs import verify_draw_walks
 from robust import CONFIGS
 
 from gaitopt.config import load_config
-from gaitopt.simulation.perturbations import FACTORS, draw_perturbations, without_factor
+from gaitopt.simulation.perturbations import FACTORS, without_factor
 from gaitopt.verify import VERIFY_SEED, violated, what_breaks
 
 ROWS = Path(__file__).resolve().parent / "results" / "bench-spaces-rows.json"
@@ -49,11 +50,7 @@ def walk_variant(row: dict, variant: str, n_draws: int, threads: int) -> dict:
     """The row's design walked on verify's draws changed by `variant`: shares and what broke, JSON-ready. The
     problem is the row's config's (benchmarks/robust.py's CONFIGS: its space, stabilizer, foot and error)."""
     judged = load_config(None, CONFIGS[row["config"]]).problem("verify").single_walk()
-    sim = judged.simulator()
-    draws = variant_draws(draw_perturbations(n_draws, sim.model.nbody, sim.model.nu, VERIFY_SEED,
-                                             judged.perturbation_ranges), variant)
-    x = np.asarray(row["x"], dtype=float)
-    walks = judged.score_walks(sim.walk_batch([x] * n_draws, nthread=threads, perturbations=draws))
+    walks = verify_draw_walks(judged, row["x"], n_draws, threads, change=lambda draws: variant_draws(draws, variant))
     breaks = what_breaks(violated(judged, walks), list(judged.constraint_violations(walks[0])))
     return {"variant": variant, "walks": n_draws, "feasible_rate": breaks["feasible_rate"],
             "survival_rate": breaks["survival_rate"],
