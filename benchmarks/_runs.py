@@ -65,7 +65,8 @@ def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, work
     (verify.choose_result, cached in the run database), then verified with `draws` new perturbations.
 
     One row: what the run found, the chosen gait's nominal walk at the verify setting and its
-    verification, and the wall time of each part; with a process pool also the search's CPU seconds:
+    verification, and the wall time of each part (of a resumed run, this call's part: `search_resumed_evaluations`
+    were stored before it); with a process pool also the search's CPU seconds:
     sao's own process (`search_own_cpu_s`) and the walkers (`search_walker_cpu_s`, their start included),
     which the machine's load does not inflate as it does walls, and the walk engine's planning inside
     the walkers (`search_plan_s`, its wall time there: under load, more than its CPU time).
@@ -81,6 +82,7 @@ def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, work
         with RunDatabase.in_directory(out) as store:
             if "config" not in store.info():  # as `gaitopt optimize` keeps it: report, verify read the run's space
                 store.set_info(config=to_dict(config), identity=config.identity(), seed=seed, method="sao")
+            resumed = sum(r.status == "ok" for r in store.rows())  # evaluations stored before this call
             result = minimize(problem, method="sao", budget=budget, seed=seed, executor=executor, store=store,
                               options=config.sao, prior=config.prior)
             search_s = time.perf_counter() - start
@@ -108,7 +110,8 @@ def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, work
            "toe_spring_stored_j": m.get("toe_spring_stored_j"), "toe_spring_returned_j": m.get("toe_spring_returned_j"),
            "foot": config.foot,
            "search_settings": problem.describe(), "verify_settings": judged.describe(),
-           "x": [float(v) for v in chosen["x"]], "search_s": search_s, "choose_s": choose_s}
+           "x": [float(v) for v in chosen["x"]], "search_s": search_s, "choose_s": choose_s,
+           "search_resumed_evaluations": resumed}
     if own:  # CPU s of this call's search (of a resumed run, its last part): sao's process, the walkers, and
         # the walk engine's planning inside the walkers (its wall time, one plan per candidate walked here)
         plan_s = sum(float((r.metrics or {}).get("plan_s") or 0.0) for r in rows if r.started_at >= began_at)

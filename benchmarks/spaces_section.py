@@ -125,7 +125,8 @@ def per_seed_table(rows: list[dict]) -> list[str]:
                      f"{r['forward_mm']:.1f} | {r['steps']} | {r['slip_mm']:.1f} | {100 * r['verified_feasible_rate']:.0f} % | "
                      f"{100 * r['verified_survival_rate']:.0f} % | {r['verified_forward_median_mm']:.1f} | {breaks_most(r)} | "
                      f"{r['weakest_factor']} | {'holds' if r['contact_model_feasible'] else 'fails'} | "
-                     f"{r['push_ns']:.1f} | {r['cost_of_transport']:.1f} | {r.get('search_s', 0.0):.0f} | "
+                     f"{r['push_ns']:.1f} | {r['cost_of_transport']:.1f} | {r.get('search_s', 0.0):.0f}"
+                     + (f" (after {r['search_resumed_evaluations']})" if r.get("search_resumed_evaluations") else "") + " | "
                      + (f"{100 * own_share(r):.1f} % |" if own_share(r) is not None else "- |"))
     return lines
 
@@ -367,7 +368,8 @@ def per_seed_page(rows: list[dict]) -> list[str]:
            "(written by `benchmarks/spaces_section.py`; the summary and the commands are in "
            "[BENCHMARKS.md](../../BENCHMARKS.md), \"Which design space holds\"). \"breaks most\" is the constraint "
            "failed by most of the 50 new draws, and in how many it was the only one; the search's wall time depends "
-           "on the host's load, the rest does not. The search's own CPU is sao's process plus the walk engine's planning "
+           "on the host's load, the rest does not. Of a run resumed after a stop, both search columns are the last "
+           "part's: \"(after N)\" says N evaluations were stored before it (recorded from 2026-12-24 on). The search's own CPU is sao's process plus the walk engine's planning "
            "(its wall time inside the walkers), over the walkers' CPU less that planning (benchmarks/_runs.py; rows "
            "from 2026-12-24 on).", ""]
     out += per_seed_table(rows)
