@@ -29,7 +29,7 @@ import numpy as np
 
 from gaitopt.config import RunConfig
 from gaitopt.gait.space import PAPER_SPACE
-from gaitopt.gait.params_io import load_params
+from gaitopt.params_io import load_params
 from gaitopt.problem.problem import GaitProblem
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.simulation import SimSettings, WalkSimulator, walk_metrics

@@ -14,7 +14,7 @@ import pytest
 
 from gaitopt.config import RunConfig, SEARCH_SETTINGS, load_config
 from gaitopt.errors import InputError
-from gaitopt.gait.params_io import gait_space_of, load_params, save_params
+from gaitopt.params_io import gait_space_of, load_params, save_params
 from gaitopt.gait.space import PAPER_SPACE, GaitSpace
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.robot import RobotParams, load_model

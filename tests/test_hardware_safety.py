@@ -16,7 +16,7 @@ import pytest
 
 from gaitopt.cli.main import main
 from gaitopt.errors import InputError
-from gaitopt.gait.params_io import save_params
+from gaitopt.params_io import save_params
 from gaitopt.hardware import ics, krs, player
 from simbus import LoopbackPort, PtyBus, SimulatedBus, SimulatedServo
 from gaitopt.problem import DEFAULT_GAIT

@@ -208,3 +208,40 @@ def test_the_cycle_finder_finds_what_it_should(tmp_path):
 def test_no_import_cycle_between_modules():
     cycles = import_cycles()
     assert not cycles, "import cycles:\n" + "\n".join("  " + " -> ".join(c) for c in cycles)
+
+
+def package_graph(graph: dict[str, set[str]], package: str = PACKAGE) -> dict[str, set[str]]:
+    """The module graph with each sub-package of `package` (and each top-level module) drawn as one
+    node; the package's own __init__, which hands names on from every layer, is left out."""
+    def layer(name: str) -> str:
+        return ".".join(name.split(".")[:2])
+
+    out: dict[str, set[str]] = {}
+    for name, targets in graph.items():
+        if name == package:
+            continue
+        out.setdefault(layer(name), set()).update(layer(t) for t in targets if t != package and layer(t) != layer(name))
+    return out
+
+
+def test_the_package_graph_sees_a_circle_no_module_closes(tmp_path):
+    """p.a imports q.b and q.c imports p.d: no module is on a circle, the packages p and q are."""
+    files = {"toy/__init__.py": "", "toy/p/__init__.py": "", "toy/q/__init__.py": "",
+             "toy/p/a.py": "from ..q import b\n", "toy/q/b.py": "", "toy/q/c.py": "from ..p import d\n",
+             "toy/p/d.py": "", "toy/top.py": "from .p import a\n"}
+    for rel, text in files.items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(text)
+    graph = import_graph(module_names(tmp_path, "toy"))
+    assert import_cycles(tmp_path, "toy") == []
+    layers = package_graph(graph, "toy")
+    assert layers["toy.top"] == {"toy.p"}
+    assert [c for c in strongly_connected(layers) if len(c) > 1] == [["toy.p", "toy.q"]]
+
+
+def test_no_import_cycle_between_packages():
+    """The layers (gait, zmp, simulation, problem, ...) import one way: no sub-package imports a
+    sub-package that imports it back, through any of their modules."""
+    layers = package_graph(import_graph(module_names()))
+    circles = [c for c in strongly_connected(layers) if len(c) > 1]
+    assert not circles, "packages that import each other: " + "; ".join(" <-> ".join(c) for c in circles)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gaitopt.errors import InputError
-from gaitopt.gait.params_io import load_params, save_params
+from gaitopt.params_io import load_params, save_params
 
 #: The paper's order: a1 b1 c1 d1 (roll) ... a4 b4 c4 d4 (ankle pitch).
 NAMES = ["a1", "b1", "c1", "d1", "a2", "b2", "c2", "d2", "a3", "b3", "c3", "d3", "a4", "b4", "c4", "d4"]

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from gaitopt.cli.main import main
-from gaitopt.gait.params_io import save_params
+from gaitopt.params_io import save_params
 from gaitopt.problem import DEFAULT_GAIT
 from gaitopt.robot import load_model
 from gaitopt.robot.parameters import SIDES

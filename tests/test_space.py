@@ -121,7 +121,7 @@ def test_pitch_feedback_of_the_wrong_sign_makes_the_walk_fall():
 
 
 def test_widened_params_round_trip_and_cli_walk(tmp_path, run_cli):
-    from gaitopt.gait.params_io import gait_space_of, load_params, save_params
+    from gaitopt.params_io import gait_space_of, load_params, save_params
 
     x = EVERYTHING.widen(DEFAULT_GAIT)
     path = save_params(tmp_path / "g.json", x, space=EVERYTHING, foot="toed")
@@ -168,7 +168,7 @@ def test_config_gait_table_widens_the_problem(tmp_path):
 
 
 def test_export_of_a_gyro_gait_names_its_gains(tmp_path, run_cli):
-    from gaitopt.gait.params_io import save_params
+    from gaitopt.params_io import save_params
 
     space = GaitSpace(stabilizer="gyro")
     x = space.widen(DEFAULT_GAIT)
@@ -197,7 +197,7 @@ def gyro_run(tmp_path_factory):
 
 def test_a_gyro_run_reports_in_its_own_space(gyro_run):
     """best.json names the space; the report re-simulates the stored walk exactly and shows the gains."""
-    from gaitopt.gait.params_io import gait_space_of, load_params
+    from gaitopt.params_io import gait_space_of, load_params
     from gaitopt.report.html import write_report
 
     x, data = load_params(gyro_run / "best.json")
@@ -216,7 +216,7 @@ def test_verify_adds_the_gyro_factor_only_to_a_stabilized_gait():
 
 @pytest.mark.slow
 def test_verify_of_a_gyro_gait_names_its_space_and_scores_the_gyro_offset(gyro_run):
-    from gaitopt.gait.params_io import gait_space_of, load_params
+    from gaitopt.params_io import gait_space_of, load_params
     from gaitopt.verify import verify_design
 
     x, data = load_params(gyro_run / "best.json")

@@ -200,7 +200,8 @@ def test_zmp_walk_in_mujoco_completes_240_samples_and_walks(walk, sim):
     At the defaults it completes (N = 240), travels about what it planned, stays straight, takes
     steps and slides less than a third of the distance; if a change breaks that, this fails.
     """
-    from gaitopt.zmp.evaluate import paper_feasible, walk_zmp
+    from gaitopt.problem.problem import paper_feasible
+    from gaitopt.zmp.evaluate import walk_zmp
 
     _, m = walk_zmp(sim, walk)
     assert m["samples"] == 240, m["failure"]
@@ -213,7 +214,7 @@ def test_zmp_walk_in_mujoco_completes_240_samples_and_walks(walk, sim):
 
 def test_zmp_cli_writes_frames_and_a_params_file_walk_reads(walk, tmp_path, capsys):
     from gaitopt.cli.main import main
-    from gaitopt.gait.params_io import load_params
+    from gaitopt.params_io import load_params
 
     out = tmp_path / "zmp"
     assert main(["zmp", "--json", "-o", str(out)]) == 0

@@ -214,7 +214,7 @@ def test_a_walk_with_step_timing_follows_its_plan_shifted_ahead():
 
 
 def test_export_of_a_step_timed_gait_says_the_robot_must_time_its_steps(tmp_path, capsys):
-    from gaitopt.gait.params_io import save_params
+    from gaitopt.params_io import save_params
 
     space = ZmpSpace(stabilizer="step")
     params = save_params(tmp_path / "g.json", space.default_design(), space=space, foot="toed")
@@ -270,7 +270,7 @@ def test_heading_hold_takes_back_the_turn_a_knee_trim_makes():
 
 
 def test_export_of_a_heading_held_gait_names_its_gain_and_the_yaw_rate_gyro_it_needs(tmp_path, capsys):
-    from gaitopt.gait.params_io import save_params
+    from gaitopt.params_io import save_params
 
     space = ZmpSpace(stabilizer="gyro+heading")
     x = space.default_design()

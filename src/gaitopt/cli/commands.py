@@ -165,7 +165,7 @@ def cmd_optimize(args) -> int:
     """`gaitopt optimize`: run (or resume) an optimization into DIR."""
     from ..config import load_config
     from ..executors import make_executor, parse_workers
-    from ..gait.params_io import save_params
+    from ..params_io import save_params
     from ..optimizers.minimize import minimize
     from ..storage.rundb import RunDatabase
 

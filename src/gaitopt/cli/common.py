@@ -167,7 +167,7 @@ def load_gait(args, allow_default: bool = True):
     from dataclasses import replace
 
     from ..config import RunConfig, stored_config
-    from ..gait.params_io import gait_space_of, load_params
+    from ..params_io import gait_space_of, load_params
     from ..problem.defaults import DEFAULT_BOUNDS, DEFAULT_GAIT
     from ..storage.rundb import RunDatabase
 
@@ -261,7 +261,7 @@ def with_prior_from(config, path: str):
     run's gait space); says on stderr which values lie outside the bounds and are clipped."""
     import dataclasses
 
-    from ..gait.params_io import gait_space_of, load_params
+    from ..params_io import gait_space_of, load_params
 
     if not config.prior:
         raise InputError("prior-from: gives the prior designs' centre; it cannot be used with --no-prior")

@@ -92,7 +92,7 @@ def register(sub) -> None:
 
 
 def _design(args):
-    from ..gait.params_io import load_params
+    from ..params_io import load_params
 
     if args.run_dir and args.params:
         raise InputError("params: give RUN_DIR or --params FILE, not both")
@@ -126,7 +126,7 @@ def _frames_design(args):
 
 
 def cmd_export(args) -> int:
-    from ..gait.params_io import gait_space_of
+    from ..params_io import gait_space_of
     from ..gait.space import GYRO_VARIABLES, has_step_timing
     from ..hardware import krs
     from ..robot.foot_design import describe_foot

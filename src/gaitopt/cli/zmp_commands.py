@@ -82,7 +82,7 @@ def _frames_payload(walk, result: dict) -> dict:
 
 def _write(out: Path, walk, result: dict) -> list[Path]:
     from ..gait.functions import CYCLE_S
-    from ..gait.params_io import save_params
+    from ..params_io import save_params
     from ..gait.space import PAPER_SPACE, GaitSpace
 
     check_out_dir(out)
@@ -98,6 +98,44 @@ def _write(out: Path, walk, result: dict) -> list[Path]:
     return [frames, params]
 
 
+def evaluate(sim, walk) -> dict:
+    """The ZMP walk and its Eq. 1 fit, each walked once by `sim` (a WalkSimulator): metrics, feasibility by the
+    paper's constraints, and where the CoP was before a fall."""
+    from ..gait.functions import CYCLE_S
+    from ..problem.problem import paper_feasible
+    from ..zmp.evaluate import cop_before_fall, walk_zmp
+    from ..zmp.fit import fit_walk
+
+    traj, metrics = walk_zmp(sim, walk)
+    fit = fit_walk(walk)
+    paper_cycle = abs(fit.cycle_s - CYCLE_S) < 1e-9 and sim_space_dim(sim) == len(fit.x)
+    fit_traj = sim.walk(fit.x) if paper_cycle else None
+    out = {
+        "plan": walk.summary(),
+        "walk": {**metrics, "feasible": paper_feasible(metrics, sim.standing_com_height_mm)},
+        "fit": fit.as_dict(),
+    }
+    if not metrics["completed"]:
+        out["walk"]["fall"] = cop_before_fall(traj, walk)
+    if fit_traj is None:
+        out["fit"]["walk_skipped"] = (f"the fit's cycle is {fit.cycle_s:g} s, not the paper's {CYCLE_S:g} s: walk its "
+                                      "params file in the free-cycle space (x has cycle_s after the 16)")
+    else:
+        from ..simulation import walk_metrics
+
+        fm = walk_metrics(fit_traj)
+        out["fit"]["walk"] = {**fm, "feasible": paper_feasible(fm, sim.standing_com_height_mm)}
+        if not fm["completed"]:
+            out["fit"]["walk"]["fall"] = cop_before_fall(fit_traj)
+    return out
+
+
+def sim_space_dim(sim) -> int:
+    """Design-vector length the simulator walks (16 for the paper's space)."""
+    space = getattr(sim, "space", None) or getattr(sim.settings, "gait", None)
+    return int(space.dim) if space is not None else 16
+
+
 def cmd_zmp(args) -> int:
     """Plan, walk, fit, walk the fit; print or write the results."""
     from ..zmp._placo import require_placo
@@ -105,7 +143,6 @@ def cmd_zmp(args) -> int:
     require_placo()
     zp = zmp_params_from_args(args)
     from ..simulation import WalkSimulator
-    from ..zmp.evaluate import evaluate
     from ..zmp.plan import plan_walk
 
     walk = plan_walk(zp, foot=args.foot)

@@ -147,6 +147,14 @@ def com_height_min_mm(standing_com_height_mm):
     return np.asarray(standing_com_height_mm, dtype=float) - COM_DROP_LIMIT_MM
 
 
+def paper_feasible(metrics: dict, standing_com_height_mm: float) -> bool:
+    """Whether one walk's metrics meet the paper's constraints (Eq. 11-14: |X_f| <= 20 mm, |R_f| <= 5 deg,
+    Y_f >= Y_min for a robot whose CoM stands at `standing_com_height_mm`, N = 240)."""
+    v = violations(metrics["lateral_mm"], metrics["yaw_deg"], metrics["com_height_mm"], metrics["samples"],
+                   com_height_min_mm=com_height_min_mm(standing_com_height_mm))
+    return bool(np.sum(v) == 0.0)
+
+
 def penalised_objective(forward_mm, penalty, gamma: float = GAMMA):
     """Eq. 16: F = -Z_f + gamma * P."""
     return -np.asarray(forward_mm, dtype=float) + gamma * np.asarray(penalty, dtype=float)

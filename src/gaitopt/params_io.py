@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, check_number, parse_user_toml, read_user_file
-from ..robot.foot_design import describe_foot
-from .functions import PARAMETER_NAMES
-from ..zmp.space import ZmpSpace, design_space
-from .space import PAPER_SPACE, GaitSpace
+from .errors import InputError, check_number, parse_user_toml, read_user_file
+from .gait.functions import PARAMETER_NAMES
+from .gait.space import PAPER_SPACE, GaitSpace
+from .robot.foot_design import describe_foot
+from .zmp.space import ZmpSpace, design_space
 
 ALLOWED_KEYS = {"x", "foot", "metrics", "objective", "method", "seed", "verify", "names", "feasible", "space",
                 "settings", "foot_params"}
