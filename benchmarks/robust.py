@@ -192,6 +192,16 @@ def breaks_most(row: dict) -> str:
     return f"{name} {failed[name]}"
 
 
+def keep_row(cache: Path, key: str, row: dict) -> None:
+    """Put one row into the cache as the file stands now, so rows another call wrote since this one read
+    it stay; written to a temporary file, then renamed."""
+    rows = json.loads(cache.read_text()) if cache.exists() else {}
+    rows[key] = row
+    part = cache.with_name(cache.name + ".part")
+    part.write_text(json.dumps(rows, default=float))
+    part.replace(cache)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--budget", type=int, default=600)
@@ -217,13 +227,13 @@ def main() -> None:
                 run = (verify_unsearched if name in UNSEARCHED else optimize_and_verify)
                 done[key] = {"config": name, **run(out / f"{name}-b{args.budget}-s{seed}", CONFIGS[name], seed,
                                                    args.budget, args.workers, args.draws)}
-                cache.write_text(json.dumps(done, default=float))
+                keep_row(cache, key, done[key])
                 r = done[key]
                 print(f"{name} seed {seed}: Z_f {r['forward_mm']:.1f} mm, verified {r['verified_feasible_rate']:.2f}, "
                       f"search {r['search_s']:.0f} s", flush=True)
             if "cost_of_transport" not in done[key]:  # a row cached before the energy metrics: walk its result again
                 done[key].update(nominal_extras(name, seed, args.budget, done[key]["x"]))
-                cache.write_text(json.dumps(done, default=float))
+                keep_row(cache, key, done[key])
             rows.append(done[key])
     if args.figure and args.front:
         import matplotlib
