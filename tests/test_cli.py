@@ -133,8 +133,8 @@ def test_prior_from_centres_every_methods_prior_designs_on_the_given_gait(tmp_pa
 
     from gaitopt.config import RunConfig
     from gaitopt.gait.functions import PARAMETER_NAMES
-    from gaitopt.params_io import save_params
     from gaitopt.gait.space import PAPER_SPACE
+    from gaitopt.params_io import save_params
     from gaitopt.problem.defaults import DEFAULT_GAIT
     from gaitopt.storage import RunDatabase
 

@@ -14,8 +14,8 @@ import pytest
 
 from gaitopt.config import RunConfig, SEARCH_SETTINGS, load_config
 from gaitopt.errors import InputError
-from gaitopt.params_io import gait_space_of, load_params, save_params
 from gaitopt.gait.space import PAPER_SPACE, GaitSpace
+from gaitopt.params_io import gait_space_of, load_params, save_params
 from gaitopt.problem.defaults import DEFAULT_GAIT
 from gaitopt.robot import RobotParams, load_model
 from gaitopt.robot.foot_design import (FOOT_NEUTRAL, FOOT_RANGES, FOOT_STARTS, FOOT_VARIABLE_NAMES, FOOT_VARIABLES,

@@ -8,8 +8,8 @@ import pytest
 from gaitopt.cli.main import main
 from gaitopt.errors import InputError
 from gaitopt.gait.functions import LEG_COMMAND_NAMES, WALK_S, leg_commands
-from gaitopt.params_io import save_params
 from gaitopt.hardware import krs
+from gaitopt.params_io import save_params
 from gaitopt.problem import DEFAULT_GAIT
 from gaitopt.robot import robot_params, servo_joint_names
 from gaitopt.robot.mjcf import fixed_pose_deg

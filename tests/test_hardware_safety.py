@@ -16,8 +16,8 @@ import pytest
 
 from gaitopt.cli.main import main
 from gaitopt.errors import InputError
-from gaitopt.params_io import save_params
 from gaitopt.hardware import ics, krs, player
+from gaitopt.params_io import save_params
 from simbus import LoopbackPort, PtyBus, SimulatedBus, SimulatedServo
 from gaitopt.problem import DEFAULT_GAIT
 

@@ -165,8 +165,8 @@ def cmd_optimize(args) -> int:
     """`gaitopt optimize`: run (or resume) an optimization into DIR."""
     from ..config import load_config
     from ..executors import make_executor, parse_workers
-    from ..params_io import save_params
     from ..optimizers.minimize import minimize
+    from ..params_io import save_params
     from ..storage.rundb import RunDatabase
 
     overrides = {

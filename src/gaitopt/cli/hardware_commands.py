@@ -126,9 +126,9 @@ def _frames_design(args):
 
 
 def cmd_export(args) -> int:
-    from ..params_io import gait_space_of
     from ..gait.space import GYRO_VARIABLES, has_step_timing
     from ..hardware import krs
+    from ..params_io import gait_space_of
     from ..robot.foot_design import describe_foot
 
     if args.frames:

@@ -82,8 +82,8 @@ def _frames_payload(walk, result: dict) -> dict:
 
 def _write(out: Path, walk, result: dict) -> list[Path]:
     from ..gait.functions import CYCLE_S
-    from ..params_io import save_params
     from ..gait.space import PAPER_SPACE, GaitSpace
+    from ..params_io import save_params
 
     check_out_dir(out)
     frames = out / "zmp_walk.json"
@@ -103,12 +103,13 @@ def evaluate(sim, walk) -> dict:
     paper's constraints, and where the CoP was before a fall."""
     from ..gait.functions import CYCLE_S
     from ..problem.problem import paper_feasible
+    from ..simulation import walk_metrics
     from ..zmp.evaluate import cop_before_fall, walk_zmp
     from ..zmp.fit import fit_walk
 
     traj, metrics = walk_zmp(sim, walk)
     fit = fit_walk(walk)
-    paper_cycle = abs(fit.cycle_s - CYCLE_S) < 1e-9 and sim_space_dim(sim) == len(fit.x)
+    paper_cycle = abs(fit.cycle_s - CYCLE_S) < 1e-9 and _space_dim(sim) == len(fit.x)
     fit_traj = sim.walk(fit.x) if paper_cycle else None
     out = {
         "plan": walk.summary(),
@@ -121,8 +122,6 @@ def evaluate(sim, walk) -> dict:
         out["fit"]["walk_skipped"] = (f"the fit's cycle is {fit.cycle_s:g} s, not the paper's {CYCLE_S:g} s: walk its "
                                       "params file in the free-cycle space (x has cycle_s after the 16)")
     else:
-        from ..simulation import walk_metrics
-
         fm = walk_metrics(fit_traj)
         out["fit"]["walk"] = {**fm, "feasible": paper_feasible(fm, sim.standing_com_height_mm)}
         if not fm["completed"]:
@@ -130,7 +129,7 @@ def evaluate(sim, walk) -> dict:
     return out
 
 
-def sim_space_dim(sim) -> int:
+def _space_dim(sim) -> int:
     """Design-vector length the simulator walks (16 for the paper's space)."""
     space = getattr(sim, "space", None) or getattr(sim.settings, "gait", None)
     return int(space.dim) if space is not None else 16
