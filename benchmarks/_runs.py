@@ -82,7 +82,7 @@ def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, work
         with RunDatabase.in_directory(out) as store:
             if "config" not in store.info():  # as `gaitopt optimize` keeps it: report, verify read the run's space
                 store.set_info(config=to_dict(config), identity=config.identity(), seed=seed, method="sao")
-            resumed = sum(r.status == "ok" for r in store.rows())  # evaluations stored before this call
+            resumed = store.count("ok")  # evaluations stored before this call
             result = minimize(problem, method="sao", budget=budget, seed=seed, executor=executor, store=store,
                               options=config.sao, prior=config.prior)
             search_s = time.perf_counter() - start
