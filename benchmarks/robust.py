@@ -59,7 +59,8 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   failed walks in 16 for distance (issue 37's target: 95 % of new draws); `zmp-flat` the walk engine
   on the flat sole (the toes' claim on today's default; the co-design is Eq. 1's alone); `zmp-trim05` the walk
   engine on a robot whose trims were set to within +-0.5 deg (`[perturbations] trim_deg = 0.5`, searched and
-  judged so: another robot than the targets', not comparable with the other rows' shares);
+  judged so: another robot than the targets', not comparable with the other rows' shares), `zmp-gyro-trim05`
+  that robot with the gyro as well (with exact trims `zmp-gyro`'s results held on 98 %: benchmarks/without_factor.py);
 - `gyro-prior`: `gyro` with its prior designs drawn around the default gait with nonzero gains,
   `GYRO_PRIOR_GAINS_S`: the mean of the gains that `gyro`'s seeds 0 and 1 found, whose results held
   on 64-66 % of new draws, where seeds 2 and 3 ended with gains near 0 and held on 16-24 %. Seeds
@@ -145,6 +146,7 @@ CONFIGS = {
     "zmp-chance95": {"gait.family": "zmp", "robust.chance": 0.95},
     "zmp-flat": {"gait.family": "zmp", "foot": "flat"},
     "zmp-trim05": {"gait.family": "zmp", "perturbations.trim_deg": 0.5},
+    "zmp-gyro-trim05": {"gait.family": "zmp", "gait.stabilizer": "gyro", "perturbations.trim_deg": 0.5},
 }
 #: Configs that are not searched: their prior centre (the space's default design) is verified as it is.
 UNSEARCHED = ("zmp-default",)

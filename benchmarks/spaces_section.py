@@ -49,6 +49,7 @@ LABELS = {
     "zmp-chance95": "the walk engine, chance constraint 0.95",
     "zmp-flat": "the walk engine on the flat sole",
     "zmp-trim05": "the walk engine, trims within +-0.5 deg (searched and judged so)",
+    "zmp-gyro-trim05": "the walk engine with the gyro, trims within +-0.5 deg (searched and judged so)",
     "walking": "Eq. 1's 16 coefficients, searched (the default before)",
     "gyro": "Eq. 1 with the gyro's four gains",
 }
@@ -377,7 +378,7 @@ def per_seed_page(rows: list[dict]) -> list[str]:
             "The front: no run reaches the targets' corner (green, past both dashed lines). Among these runs, those that "
             "walk further do not hold less often, so the held share is not being traded for distance; the configs sit "
             "apart, the seeds of one config spread along both axes. Runs judged under another error than a stock "
-            "robot's (`zmp-trim05`) are not drawn.", ""]
+            "robot's (`zmp-trim05`, `zmp-gyro-trim05`) are not drawn.", ""]
     out += without_factor_table(rows)
     out += ["", "The walk engine's results (" + ", ".join(ENGINE_NAMES) + "):", ""]
     for r in rows:
