@@ -13,10 +13,13 @@
 
 from __future__ import annotations
 
+import json
+import pickle
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import sklearn
 from scipy.optimize import differential_evolution
 from scipy.stats import qmc
 
@@ -298,6 +301,44 @@ def round_size(evaluator: Evaluator, walks_left: int, batch_size: int) -> int:
     return evaluator.admits(walks_left)
 
 
+#: The name sao's state is saved under in the run database (`RunDatabase.save_state`), and its format.
+STATE_NAME = "sao"
+STATE_FORMAT = 1
+
+
+def _state_key(problem, options: SaoOptions, seed, prior: bool, budget_walks: int, n_init: int) -> str:
+    """What a saved state must have been saved under to stand in for replaying the rounds before it:
+    the same method settings, seed, prior, budget and problem (`Problem.key`), and the same numpy
+    and scikit-learn (whose networks it holds)."""
+    return json.dumps({"format": STATE_FORMAT, "options": repr(options), "seed": seed, "prior": bool(prior),
+                       "budget_walks": int(budget_walks), "n_init": int(n_init), "dim": int(problem.dim),
+                       "problem": problem.key(), "numpy": np.__version__, "sklearn": sklearn.__version__},
+                      default=str)
+
+
+def _save_state(evaluator: Evaluator, key: str, state: dict) -> None:
+    """Save sao's state at the start of a round into the run's database (none without one)."""
+    if evaluator.store is not None:
+        evaluator.store.save_state(STATE_NAME, pickle.dumps({"key": key, **state}, protocol=pickle.HIGHEST_PROTOCOL))
+
+
+def _load_state(evaluator: Evaluator, key: str) -> dict | None:
+    """The state this run saved last, if it was saved under `key` and every evaluation it had seen
+    is stored finished; else None, and the rounds are replayed from the stored evaluations. The
+    pickle is read only from the run's own database, by a resume of that run."""
+    blob = evaluator.store.load_state(STATE_NAME) if evaluator.store is not None else None
+    if blob is None:
+        return None
+    try:
+        state = pickle.loads(blob)
+    except Exception:  # written by another version of the classes it holds: replay instead
+        return None
+    by_seq = {e.seq: e for e in evaluator.evaluations()}
+    if state.get("key") != key or not all(seq in by_seq for seq in state["seen"]):
+        return None
+    return {**state, "seen": {seq: by_seq[seq] for seq in state["seen"]}}
+
+
 def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, timings: dict | None = None,
             prior: bool = True) -> None:
     """Spend the evaluator's budget on approximated optimization.
@@ -311,8 +352,8 @@ def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, 
     n_init = initial_size(planned_evaluations(evaluator), options.initial_fraction, options.min_initial)
     U0 = initial_design(problem, n_init, options, seed, prior)
     timings = timings if timings is not None else {}
-    timings.setdefault("surrogate_s", [])
-    timings.setdefault("simulate_s", [])
+    for name in ("surrogate_s", "fit_s", "propose_s", "simulate_s"):
+        timings.setdefault(name, [])
     seen: dict[int, object] = {}
 
     def ask(U, tags):
@@ -328,6 +369,14 @@ def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, 
         round_index = 0
         trust, successes, failures = options.trust_initial, 0, 0
         fitted_on = 0  # evaluations the ensemble was last fitted on
+        key = _state_key(problem, options, seed, prior, evaluator.budget_walks, n_init)
+        state = _load_state(evaluator, key)
+        if state is not None:
+            seen.clear()
+            seen.update(state["seen"])
+            ensemble, round_index, fitted_on = state["ensemble"], state["round_index"], state["fitted_on"]
+            trust, successes, failures = state["trust"], state["successes"], state["failures"]
+        timings["resumed_from_round"] = round_index
         while True:
             # The walks left at this point of the run, from what the method has seen (in a resumed
             # run, the store also holds the rows still to be replayed): rounds replay as they were.
@@ -351,9 +400,12 @@ def run_sao(evaluator: Evaluator, seed: int, options: SaoOptions | None = None, 
                 trust, successes, failures = next_trust_length(trust, _best_key(seen.values()) < best_before,
                                                                successes, failures, options)
             timings["surrogate_s"].append(mid - start)
-            timings.setdefault("fit_s", []).append(fitted - start)
-            timings.setdefault("propose_s", []).append(mid - fitted)
+            timings["fit_s"].append(fitted - start)
+            timings["propose_s"].append(mid - fitted)
             timings["simulate_s"].append(time.perf_counter() - mid)
             round_index += 1
+            _save_state(evaluator, key, {"round_index": round_index, "trust": trust, "successes": successes,
+                                         "failures": failures, "fitted_on": fitted_on, "ensemble": ensemble,
+                                         "seen": list(seen)})
     except BudgetExhausted:
         return

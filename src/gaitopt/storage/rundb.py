@@ -11,6 +11,8 @@ Tables:
   `objective` (F), `penalty`, `feasible`, the paper metrics of its nominal walk as columns, every
   metric as JSON, `wall_s`, `error`, `tag` (which part of the method proposed it), `batch` (the
   batch it was admitted in: its perturbation draws), timestamps.
+- `method_state`: what a method saved of itself to resume from (`save_state`: one value per name,
+  replaced each time; sao's state after each round, so a resume need not replay every round's fit).
 
 A row is written `running` before its walks are sent out and updated when they return, each in
 its own transaction, so a crash loses at most the evaluations in flight, which resume re-runs
@@ -59,6 +61,7 @@ CREATE TABLE IF NOT EXISTS evaluations (
     finished_at REAL,
     batch INTEGER
 );
+CREATE TABLE IF NOT EXISTS method_state (name TEXT PRIMARY KEY, value BLOB NOT NULL, saved_at REAL NOT NULL);
 """
 TABLE = "evaluations"
 _LEGACY_TABLE = "simulations"
@@ -168,6 +171,19 @@ class RunDatabase:
     def info(self) -> dict:
         """All run facts."""
         return {k: json.loads(v) for k, v in self.conn.execute("SELECT key, value FROM run")}
+
+    def save_state(self, name: str, value: bytes) -> None:
+        """Store a method's state under `name`, replacing the one saved before (one transaction)."""
+        with self.conn:
+            self.conn.execute("INSERT OR REPLACE INTO method_state (name, value, saved_at) VALUES (?, ?, ?)",
+                              (name, sqlite3.Binary(value), time.time()))
+
+    def load_state(self, name: str) -> bytes | None:
+        """The state last saved under `name`; None if none was (or the database predates the table)."""
+        if "method_state" not in self._tables():
+            return None
+        row = self.conn.execute("SELECT value FROM method_state WHERE name = ?", (name,)).fetchone()
+        return None if row is None else bytes(row[0])
 
     # ---- evaluations -----------------------------------------------------------------------
     def lookup(self, x) -> Row | None:
