@@ -190,9 +190,8 @@ def budget_curve_bullet(rows: list[dict], config: str = "zmp", curve_seeds=(0, 1
                "perturbed Z_f " + ("still grows" if far[budgets[-1]] - far[flat] >= FORWARD_GAIN_MM else "does not grow")
                + f" ({far[flat]:.1f} mm at {flat}, {far[budgets[-1]]:.1f} mm at {budgets[-1]})."
                if flat is not None else
-               f" The held share still improves up to {budgets[-1]} walks, so the issue's next point, {4 * budgets[-1]} "
-               f"walks, is to run: about {4 * min(r['search_s'] for r in runs if r['budget'] == budgets[-1]) / 3600:.1f} h of "
-               "search a seed on this host, in resumable pieces.")
+               f" The held share still improves up to {budgets[-1]} walks, so {4 * budgets[-1]} walks is next (about "
+               f"{4 * min(r['search_s'] for r in runs if r['budget'] == budgets[-1]) / 3600:.1f} h a seed here).")
     missing = [f"{b} walks seed{'s' * (len(left) > 1)} {', '.join(map(str, left))}" for b in budgets_asked
                if (left := sorted(set(curve_seeds) - {r["seed"] for r in runs if r["budget"] == b}))]
     return [f"- The budget curve (`{config}`, seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}, "
