@@ -413,15 +413,15 @@ def front_figure(rows: list[dict], path: Path = FRONT) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(9.0, 4.8), dpi=110)
-    right_mm = max([320.0] + [20.0 * math.ceil((r["verified_forward_median_mm"] or 0.0) / 20.0 + 1) for r in rows])
+    # A run judged under another error than a stock robot's (its verify settings name its `[perturbations]`)
+    # is not on the targets' footing: it is left out.
+    stock = [r for r in rows if "perturbations " not in r.get("verify_settings", "")]
+    right_mm = max([320.0] + [20.0 * math.ceil((r["verified_forward_median_mm"] or 0.0) / 20.0 + 1) for r in stock])
     ax.axvline(TARGET_FORWARD_MM, color="0.5", ls="--", lw=0.8, zorder=1)
     ax.axhline(100 * TARGET_HELD, color="0.5", ls="--", lw=0.8, zorder=1)
     ax.fill_between([TARGET_FORWARD_MM, right_mm], 100 * TARGET_HELD, 101, color="#c9e8c9", zorder=0,
                     label=f"issue 37's target: >= {TARGET_HELD * 100:.0f} % held, >= {TARGET_FORWARD_MM:.0f} mm")
     markers = "osD^vP*Xh"
-    # A run judged under another error than a stock robot's (its verify settings name its `[perturbations]`)
-    # is not on the targets' footing: it is left out.
-    stock = [r for r in rows if "perturbations " not in r.get("verify_settings", "")]
     for k, (config, budget, rs) in enumerate(groups(stock)):
         ax.scatter([r["verified_forward_median_mm"] or 0.0 for r in rs], [100 * r["verified_feasible_rate"] for r in rs],
                    marker=markers[k % len(markers)], s=36, alpha=0.8, zorder=3,
