@@ -377,7 +377,8 @@ def per_seed_page(rows: list[dict]) -> list[str]:
             "The front: no run reaches the targets' corner (green, past both dashed lines). Among these runs, those that "
             "walk further do not hold less often, so the held share is not being traded for distance; the configs sit "
             "apart, the seeds of one config spread along both axes. Runs judged under another error than a stock "
-            "robot's (`zmp-trim05`, `zmp-gyro-trim05`) are not drawn.", ""]
+            "robot's (" + ", ".join(f"`{c}`" for c in dict.fromkeys(r["config"] for r in rows if not is_stock(r)))
+            + ") are not drawn.", ""]
     out += without_factor_table(rows)
     out += ["", "The walk engine's results (" + ", ".join(ENGINE_NAMES) + "):", ""]
     for r in rows:
@@ -404,6 +405,12 @@ def per_seed_page(rows: list[dict]) -> list[str]:
     return out
 
 
+def is_stock(row: dict) -> bool:
+    """Whether a run was judged under a stock robot's error (its verify settings name no `[perturbations]`): the
+    targets' footing, which the front draws."""
+    return "perturbations " not in row.get("verify_settings", "")
+
+
 def front_figure(rows: list[dict], path: Path = FRONT) -> None:
     """Every run as a point, median perturbed Z_f (mm) against the share held with walking required, a marker per
     config and budget, the targets' corner shaded: the front the issue asks to see where a target is not met."""
@@ -413,9 +420,7 @@ def front_figure(rows: list[dict], path: Path = FRONT) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(9.0, 4.8), dpi=110)
-    # A run judged under another error than a stock robot's (its verify settings name its `[perturbations]`)
-    # is not on the targets' footing: it is left out.
-    stock = [r for r in rows if "perturbations " not in r.get("verify_settings", "")]
+    stock = [r for r in rows if is_stock(r)]
     right_mm = max([320.0] + [20.0 * math.ceil((r["verified_forward_median_mm"] or 0.0) / 20.0 + 1) for r in stock])
     ax.axvline(TARGET_FORWARD_MM, color="0.5", ls="--", lw=0.8, zorder=1)
     ax.axhline(100 * TARGET_HELD, color="0.5", ls="--", lw=0.8, zorder=1)
