@@ -163,39 +163,54 @@ def holdout_rule_lines(results: list[dict]) -> list[str]:
 
 
 def budget_curve_bullet(rows: list[dict], config: str = "zmp", curve_seeds=(0, 1, 2),
-                        budgets_asked=(150, 600, 2400)) -> list[str]:
-    """Issue 37's budget curve: the config's held share and perturbed Z_f by budget, on the seeds every budget has,
+                        budgets_asked=(150, 600, 2400, 9600)) -> list[str]:
+    """Issue 37's budget curve: the config's held share and perturbed Z_f by budget, on the curve's seeds every
+    finished budget has; a budget that has some of them so far, beside the largest finished one on the same seeds;
     and which of the curve's seeds and budgets are still to run."""
     runs = [r for r in rows if r["config"] == config and r["seed"] in curve_seeds]
-    budgets = sorted({r["budget"] for r in runs})
-    if len(budgets) < 2:
+    seeds_at = {b: {r["seed"] for r in runs if r["budget"] == b} for b in sorted({r["budget"] for r in runs})}
+    full = [b for b, have in seeds_at.items() if have == set(curve_seeds)]
+    if len(full) < 2:
         return []
-    seeds = sorted(set.intersection(*({r["seed"] for r in runs if r["budget"] == b} for b in budgets)))
-    if not seeds:
-        return []
-    parts = []
-    for b in budgets:
-        rs = [r for r in runs if r["budget"] == b and r["seed"] in seeds]
-        parts.append(f"{b} walks {spread([r['verified_feasible_rate'] for r in rs], 100, '.0f')} % held at "
-                     f"{spread([r['verified_forward_median_mm'] for r in rs])} mm")
-    held = {b: statistics.median(r["verified_feasible_rate"] for r in runs if r["budget"] == b and r["seed"] in seeds)
-            for b in budgets}
-    far = {b: statistics.median(r["verified_forward_median_mm"] for r in runs if r["budget"] == b and r["seed"] in seeds)
-           for b in budgets}
+
+    def at(budget, seeds):
+        return [r for r in runs if r["budget"] == budget and r["seed"] in seeds]
+
+    def point(budget, seeds, named=True):
+        rs = at(budget, seeds)
+        return ((f"{budget} walks " if named else "") + f"{spread([r['verified_feasible_rate'] for r in rs], 100, '.0f')}"
+                f" % held at {spread([r['verified_forward_median_mm'] for r in rs])} mm")
+
+    held = {b: statistics.median(r["verified_feasible_rate"] for r in at(b, curve_seeds)) for b in full}
+    far = {b: statistics.median(r["verified_forward_median_mm"] for r in at(b, curve_seeds)) for b in full}
     # Where the curve stops improving: the first budget past which the median held share gains less than
     # HELD_GAIN (a share of 50 draws moves in steps of 2 points, and seeds spread by 10-30).
-    flat = next((a for a, b in zip(budgets, budgets[1:]) if held[b] - held[a] < HELD_GAIN), None)
-    verdict = (f" The held share stops improving at {flat} walks ({100 * held[flat]:.0f} %, then "
-               + ", ".join(f"{100 * held[b]:.0f} % at {b}" for b in budgets if b > flat) + "), while the median "
-               "perturbed Z_f " + ("still grows" if far[budgets[-1]] - far[flat] >= FORWARD_GAIN_MM else "does not grow")
-               + f" ({far[flat]:.1f} mm at {flat}, {far[budgets[-1]]:.1f} mm at {budgets[-1]})."
-               if flat is not None else
-               f" The held share still improves up to {budgets[-1]} walks, so {4 * budgets[-1]} walks is next (about "
-               f"{4 * min(r['search_s'] for r in runs if r['budget'] == budgets[-1]) / 3600:.1f} h a seed here).")
+    flat = next((a for a, b in zip(full, full[1:]) if held[b] - held[a] < HELD_GAIN), None)
+    partial = [b for b in seeds_at if b > full[-1] and b not in full]
+    if flat is not None:
+        verdict = (f" The held share stops improving at {flat} walks ({100 * held[flat]:.0f} %, then "
+                   + ", ".join(f"{100 * held[b]:.0f} % at {b}" for b in full if b > flat) + "), while the median "
+                   "perturbed Z_f " + ("still grows" if far[full[-1]] - far[flat] >= FORWARD_GAIN_MM else
+                                       "does not grow") + f" ({far[flat]:.1f} mm at {flat}, {far[full[-1]]:.1f} mm at "
+                   f"{full[-1]}).")
+    elif full[-1] >= max(budgets_asked):
+        verdict = f" The held share still improves up to {full[-1]} walks, the largest budget measured."
+    elif not partial:
+        verdict = (f" The held share still improves up to {full[-1]} walks, so {4 * full[-1]} walks is next (about "
+                   f"{4 * min(r['search_s'] for r in at(full[-1], curve_seeds)) / 3600:.1f} h a seed on the host of "
+                   f"the {full[-1]}-walk runs).")
+    else:
+        verdict = f" The held share still improves up to {full[-1]} walks."
+    for b in partial:
+        seeds = sorted(seeds_at[b])
+        label = f"seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}"
+        hours = ", ".join(f"{r['search_s'] / 3600:.1f}" for r in at(b, seeds))
+        verdict += (f" So far at {b} walks, {label}: {point(b, seeds, named=False)}, against "
+                    f"{point(full[-1], seeds, named=False)} at {full[-1]} walks (the search took {hours} h).")
     missing = [f"{b} walks seed{'s' * (len(left) > 1)} {', '.join(map(str, left))}" for b in budgets_asked
-               if (left := sorted(set(curve_seeds) - {r["seed"] for r in runs if r["budget"] == b}))]
-    return [f"- The budget curve (`{config}`, seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}, "
-            f"{'those' if len(seeds) > 1 else 'the one'} every budget has): " + "; ".join(parts) + "." + verdict
+               if (left := sorted(set(curve_seeds) - seeds_at.get(b, set())))]
+    return [f"- The budget curve (`{config}`, seeds {', '.join(map(str, curve_seeds))}): "
+            + "; ".join(point(b, curve_seeds) for b in full) + "." + verdict
             + (f" Still to run: {'; '.join(missing)}." if missing else "")]
 
 
