@@ -21,6 +21,7 @@ the rest). When the piece has finished and its row is committed, `drop` removes 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gzip
 import shutil
 import sqlite3
@@ -51,7 +52,7 @@ def evaluations(db_path: Path) -> int:
     """How many evaluations a run database holds, finished or not (0 where there is no database)."""
     if not db_path.exists():
         return 0
-    with sqlite3.connect(f"file:{db_path}?mode=ro", uri=True) as con:
+    with contextlib.closing(sqlite3.connect(f"file:{db_path}?mode=ro", uri=True)) as con:
         return con.execute("SELECT count(*) FROM evaluations").fetchone()[0]
 
 
@@ -64,7 +65,8 @@ def save(run_dir: Path) -> Path:
     target = CARRIED / copy_name(run_dir)
     with tempfile.TemporaryDirectory() as tmp:
         snapshot = Path(tmp) / DB_NAME
-        with sqlite3.connect(f"file:{db_path}?mode=ro", uri=True) as source, sqlite3.connect(snapshot) as dest:
+        with (contextlib.closing(sqlite3.connect(f"file:{db_path}?mode=ro", uri=True)) as source,
+              contextlib.closing(sqlite3.connect(snapshot)) as dest):
             source.backup(dest)
             dest.execute("PRAGMA journal_mode=DELETE")
         with snapshot.open("rb") as raw, gzip.open(target.with_suffix(".part"), "wb", compresslevel=9) as packed:
