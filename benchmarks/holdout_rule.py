@@ -14,6 +14,10 @@ whether another rule over the same 16 walks would have picked results that hold 
   nominal walk and the first N draws of the same hold-out stream (`verify.holdout_choice`, as
   `robust.holdout_draws = N` would choose): what a larger hold-out buys against the best of 5 noisy
   estimates;
+- `met`: today's rule over more candidates, every one that met the chance constraint on its own search
+  walks (the top 5 among them), each walked on the nominal walk and the same 15 hold-out draws: whether
+  the top 5 are the luckiest of many noisy estimates, which a long run (thousands of candidates, the
+  top ones often of one batch whose draws were easy) makes likely;
 - `oracle`: the candidate that holds most often on verify's 50 draws themselves (ties by its median
   Z_f there). No run can use it, since it sees the draws it is judged on; it is the ceiling of any
   choice among the top 5, and it walks every candidate.
@@ -83,6 +87,43 @@ def holdout_pick(directory: Path, config: str, seed: int, budget: int, n_draws: 
     return json.loads(cache.read_text())["chosen"]
 
 
+def met_pick(directory: Path, config: str, seed: int, budget: int, threads: int, holdout: dict) -> dict:
+    """Today's rule over every candidate of the run that met the chance constraint on its search walks: the top 5's
+    hold-out walks as the run made them, the others' walked here on the same draws (verify.holdout_choice); the
+    choice, with every candidate's score, is kept in the run's directory."""
+    cache = directory / "holdout-rule-met.json"
+    if not cache.exists():
+        from gaitopt.config import load_config
+        from gaitopt.problem import ranking
+        from gaitopt.storage import RunDatabase
+        from gaitopt.verify import holdout_choice
+
+        judged = load_config(None, {**CONFIGS[config], "budget": budget, "seed": seed}).problem("verify")
+        with RunDatabase.in_directory(directory, readonly=True) as db:
+            met = [r for r in ranking.ranked(db.rows("ok")) if r.feasible]
+        seen = {c["seq"] for c in holdout["candidates"]}
+        more = holdout_choice(judged, [r for r in met if r.seq not in seen], holdout["draws"], nthread=threads)
+        table = holdout["candidates"] + more["candidates"]
+        chosen = min(table, key=lambda t: ranking.rank_key(t["score"]["feasible"], t["score"]["objective"], t["seq"]))
+        cache.write_text(json.dumps({"draws": holdout["draws"], "candidates": table, "chosen": chosen}))
+    return json.loads(cache.read_text())["chosen"]
+
+
+def met_estimates(directory: Path) -> list[dict]:
+    """`met`'s candidates, each with its share feasible and median Z_f on its own search walks, its batch, and its
+    share on the hold-out walks: how far the search's estimates of the candidates it ranks best sit from new walks."""
+    from gaitopt.storage import RunDatabase
+
+    table = json.loads((directory / "holdout-rule-met.json").read_text())["candidates"]
+    with RunDatabase.in_directory(directory, readonly=True) as db:
+        rows = {r.seq: r for r in db.rows("ok")}
+    return [{"seq": c["seq"], "batch": rows[c["seq"]].batch,
+             "search_share": float(np.mean(rows[c["seq"]].metrics["walk_feasible"])),
+             "search_median_mm": float(np.median(rows[c["seq"]].metrics["walk_forward_mm"])),
+             "holdout_share": c["score"]["walks_feasible_share"], "holdout_feasible": c["score"]["feasible"]}
+            for c in table]
+
+
 def pick(candidates: list[dict], rule: str) -> dict:
     """The candidate a rule keeps, from its hold-out walks alone (the run's hold-out table's entries)."""
     def score(c):
@@ -100,6 +141,8 @@ def pick(candidates: list[dict], rule: str) -> dict:
 
 
 RULES = ("score", "share", "chance95")
+#: Today's rule over every candidate that met the chance constraint in the search, not only the top 5.
+MET = "met"
 #: The rule that sees the judging draws (every candidate walked on them): the ceiling of the rules above.
 ORACLE = "oracle"
 
@@ -112,7 +155,7 @@ def main() -> None:
     p.add_argument("--draws", type=int, default=50)
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--out", default="runs/bench-spaces")
-    p.add_argument("--rules", nargs="+", default=list(RULES), choices=[*RULES, ORACLE],
+    p.add_argument("--rules", nargs="+", default=list(RULES), choices=[*RULES, MET, ORACLE],
                    help=f"the rules to judge ({ORACLE!r} walks every candidate of the top 5 on the draws)")
     p.add_argument("--holdout-draws", type=int, default=None, metavar="N",
                    help="also judge today's rule on the nominal walk and N hold-out draws (rule holdoutN)")
@@ -149,6 +192,8 @@ def main() -> None:
         for rule in rules:
             if rule == ORACLE:
                 chosen = [held_most(*run) for run in runs]
+            elif rule == MET:
+                chosen = [met_pick(d, config, seed, args.budget, args.threads, h) for seed, d, h, row in runs]
             elif rule.startswith("holdout"):
                 chosen = [holdout_pick(d, config, seed, args.budget, args.holdout_draws, args.threads, h["candidates"])
                           for seed, d, h, row in runs]
@@ -158,7 +203,11 @@ def main() -> None:
             judged = [judge(c, seed, d, row) for c, h, seed, d, row in picks]
             held = [100 * j["feasible_rate"] for j in judged]
             same = sum(c["seq"] == h["chosen"]["seq"] for c, h, *_ in picks)
-            results.append({"config": config, "budget": args.budget, "rule": rule, "seeds": args.seeds,
+            if rule == MET:
+                extra = {"candidates": [met_estimates(d) for seed, d, h, row in runs]}
+            else:
+                extra = {}
+            results.append({**extra, "config": config, "budget": args.budget, "rule": rule, "seeds": args.seeds,
                             "seqs": [c["seq"] for c, *_ in picks], "same_as_today": same,
                             "feasible_rate": [j["feasible_rate"] for j in judged],
                             "forward_median_mm": [j["forward_median_mm"] for j in judged]})

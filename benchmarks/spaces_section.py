@@ -28,6 +28,8 @@ FRONT = ROOT / "docs" / "benchmarks" / "spaces-front.png"
 HAND_SET_HELD, HAND_SET_FORWARD_MM = 0.94, 172.8
 #: benchmarks/holdout_rule.py's results: how the result is chosen among a run's top 5 candidates.
 HOLDOUT_RULES = ROOT / "benchmarks" / "results" / "holdout-rule.json"
+#: The same at 9600 walks, with the `met` rule's candidates (their search and hold-out shares).
+HOLDOUT_RULES_LONG = ROOT / "benchmarks" / "results" / "holdout-rule-b9600.json"
 #: benchmarks/without_factor.py's results: the rows' results on verify's draws with one factor taken away.
 WITHOUT_FACTOR = ROOT / "benchmarks" / "results" / "without-factor.json"
 HEADING = "## Which design space holds: Eq. 1's coefficients or the ZMP walk engine's parameters?"
@@ -38,6 +40,8 @@ DEFAULT_BUDGET = 600
 #: The budget curve: the held share still improves while its median gains at least 5 points from one budget to
 #: the next, and the median perturbed Z_f still grows while it gains at least 10 mm.
 HELD_GAIN, FORWARD_GAIN_MM = 0.05, 10.0
+#: Where long_run_choice_bullet splits the far walkers from the rest (search median Z_f, mm).
+LONG_WALK_MM = 300.0
 #: Each config in the order of the tables, with what it is (benchmarks/robust.py's CONFIGS).
 LABELS = {
     "zmp-default": "placo's default walk, not searched",
@@ -138,6 +142,33 @@ def most_broken(rows: list[dict]) -> list[tuple[str, int]]:
     return sorted(((n, names.count(n)) for n in set(names)), key=lambda t: (-t[1], t[0]))
 
 
+def long_run_choice_bullet(path: Path = HOLDOUT_RULES_LONG) -> list[str]:
+    """Why a long run's result holds less: the search's own shares of the candidates it ranks best against their
+    hold-out shares, and what choosing among every candidate that met the chance constraint gives (holdout_rule.py)."""
+    if not path.exists():
+        return []
+    rules = {r["rule"]: r for r in json.loads(path.read_text())["rules"]}
+    met, today = rules.get("met"), rules.get("score")
+    if not met or not today:
+        return []
+    runs = met["candidates"]
+    gap = [100 * (c["search_share"] - c["holdout_share"]) for run in runs for c in run]
+    top_batches = [len({c["batch"] for c in run[:5]}) for run in runs]
+    far = [c for run in runs for c in run if c["search_median_mm"] > LONG_WALK_MM]
+    near = [c for run in runs for c in run if c["search_median_mm"] <= LONG_WALK_MM]
+    seeds = ", ".join(map(str, met["seeds"]))
+    top_met = sum(c["holdout_feasible"] for run in runs for c in run[:5])
+    return [f"- Why {met['budget']} walks hold less (seed{'s' * (len(met['seeds']) > 1)} {seeds}): the search ranks "
+            f"best the candidates whose 16 walks were luckiest. The {len(gap)} that met the chance constraint there held "
+            f"on {spread(gap, fmt='.0f')} points less of 16 hold-out walks (those past {LONG_WALK_MM:.0f} mm on "
+            f"{spread([100 * c['holdout_share'] for c in far], fmt='.0f')} %, the others on "
+            f"{spread([100 * c['holdout_share'] for c in near], fmt='.0f')} %); {top_met or 'none'} of the top 5 (of "
+            f"{', '.join(map(str, top_batches))} batches, sharing their draws) met it. Chosen among all {len(gap)} "
+            f"(`met`), the result holds on {spread(met['feasible_rate'], 100, '.0f')} % at "
+            f"{spread(met['forward_median_mm'])} mm, not {spread(today['feasible_rate'], 100, '.0f')} % at "
+            f"{spread(today['forward_median_mm'])} mm (holdout_rule.py --budget 9600 --rules score met)."]
+
+
 def median_of(rows: list[dict], config: str, key: str, budget: int = DEFAULT_BUDGET) -> tuple[float, int]:
     v = [r[key] for r in rows if r["config"] == config and r["budget"] == budget]
     return (statistics.median(v) if v else float("nan")), len(v)
@@ -215,21 +246,27 @@ def budget_curve_bullet(rows: list[dict], config: str = "zmp", curve_seeds=(0, 1
 
 
 def own_time_bullet(rows: list[dict]) -> list[str]:
-    """Issue 37's target for the search's own time (at most 20 % of the walks'), from the rows that record CPU."""
+    """Issue 37's target for the search's own time (at most 20 % of the walks'), from the rows that record CPU,
+    by budget (a refit's cost grows with the rows, so the share grows with the budget)."""
     timed = [(r, own_share(r)) for r in rows if own_share(r) is not None]
     if not timed:
         return []
-    shares = [100 * v for _, v in timed]
-    spread_text = f"{shares[0]:.1f} %" if len(shares) == 1 else f"{min(shares):.1f}-{max(shares):.1f} %"
-    return [f"- The search's own CPU (sao's process plus the walk engine's planning) was {spread_text} of the walks' "
-            f"in the {len(timed)} {'runs that record' if len(timed) > 1 else 'run that records'} it (the target: at most "
-            "20 %; CPU, not wall, so the host's load does not count)."]
+
+    def spread_text(shares):
+        return f"{shares[0]:.1f} %" if len(shares) == 1 else f"{min(shares):.1f}-{max(shares):.1f} %"
+
+    parts = []
+    for budget in sorted({r["budget"] for r, _ in timed}):
+        shares = [100 * v for r, v in timed if r["budget"] == budget]
+        parts.append(f"{spread_text(shares)} at {budget} walks ({len(shares)} run{'s' * (len(shares) > 1)})")
+    return [f"- The search's own CPU (sao and the planning), as a share of the walks': " + "; ".join(parts)
+            + " (the target: at most 20 % at the default's 600 walks; CPU, so the host's load does not count)."]
 
 
 def holdout_rule_bullet(results: list[dict], estimates: list[dict]) -> list[str]:
     """How the result is chosen, and whether that limits it: how far the hold-out's share sits from the new draws'
-    for the candidates walked on both (on the 16 walks a run chooses on, and on the longer hold-out), what the
-    other rules among the top 5 change, and the ceiling of any choice (benchmarks/holdout_rule.py)."""
+    for the candidates walked on both (on the 16 walks a run chooses on), what the other rules among the top 5
+    change, and the ceiling of any choice (benchmarks/holdout_rule.py)."""
     today = next((r for r in results if r["rule"] == "score"), None)
     if today is None:
         return []
@@ -237,18 +274,13 @@ def holdout_rule_bullet(results: list[dict], estimates: list[dict]) -> list[str]
     others = [(r["rule"], statistics.median(r["feasible_rate"]) - base) for r in results
               if r["rule"] not in ("score", "oracle")]
     oracle = next((r for r in results if r["rule"] == "oracle"), None)
-    text = ("- The choice of the result is not what limits it. A run keeps the best of its top 5 on 16 hold-out walks "
-            "(the nominal one and 15 draws of one fixed stream), which flatter")
+    text = ("- At 600 walks the choice of the result is not what limits it. A run keeps the best of its top 5 on 16 "
+            "hold-out walks, which flatter")
     if estimates:
         short = [100 * (e["holdout_share"] - e["verified_share"]) for e in estimates]
         text += (f": the {len(short)} top-5 candidates of {len({(e['config'], e['seed']) for e in estimates})} `zmp` runs, "
                  f"all walked on the new draws, had a 16-walk share {spread(short, fmt='+.0f')} points above their share "
                  "of the new draws")
-        longer = [e for e in estimates if e.get("holdout_n_share") is not None]
-        if longer:
-            diff = [100 * (e["holdout_n_share"] - e["verified_share"]) for e in longer]
-            text += (f", a {longer[0]['holdout_n_walks']}-walk share (the stream's first {longer[0]['holdout_n_walks'] - 1} "
-                     f"draws) {spread(diff, fmt='+.0f')}")
     text += (". But " + ", ".join(f"`{rule}`" for rule, _ in others) + " move the median held share by "
              + ", ".join(f"{100 * d:+.0f}" for _, d in others) + " points")
     if oracle:
@@ -350,8 +382,8 @@ def section(rows: list[dict]) -> list[str]:
            f"its seven parameters found gaits that hold on {held * 100:.0f} % of 50 new draws with walking "
            f"required, at a median perturbed Z_f of {forward:.1f} mm; on Eq. 1's 16 coefficients ({n_eq1} seeds) "
            f"{eq1 * 100:.0f} % at {eq1_forward:.1f} mm{eq1_gyro_text}.{gyro} Toed foot, sao, searched at RK4 2.5 ms, chosen among the "
-           "top 5 on 15 hold-out draws, judged on 50 new draws (seed 12345) at RK4 1 ms; one host, 2026-12-23/24 (a "
-           "verify walk 2.4-2.6 s idle). Median [min - max] over the seeds; each seed: "
+           "top 5 on 15 hold-out draws, judged on 50 new draws (seed 12345) at RK4 1 ms; 2026-12-23/24 (a verify walk "
+           "2.4-2.6 s; 9600 walks: 0.9 s). Median [min - max] over the seeds; each seed: "
            "[spaces.md](docs/benchmarks/spaces.md).", ""]
     out += summary_table(rows)
     out += ["",
@@ -363,6 +395,7 @@ def section(rows: list[dict]) -> list[str]:
             "own constraints (no fall, straight, upright).",
             *without_factor_bullet(rows),
             *budget_curve_bullet(rows),
+            *long_run_choice_bullet(),
             *own_time_bullet(rows),
             *holdout_rule_bullet(*holdout_results()),
             "",
