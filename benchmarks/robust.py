@@ -144,6 +144,7 @@ CONFIGS = {
     "zmp-heading": {"gait.family": "zmp", "gait.stabilizer": "gyro+heading"},
     "zmp-default": {"gait.family": "zmp"},
     "zmp-chance95": {"gait.family": "zmp", "robust.chance": 0.95},
+    "zmp-k64": {"gait.family": "zmp", "robust.stages": [1, 4, 16, 64]},
     "zmp-flat": {"gait.family": "zmp", "foot": "flat"},
     "zmp-trim05": {"gait.family": "zmp", "perturbations.trim_deg": 0.5},
     "zmp-gyro-trim05": {"gait.family": "zmp", "gait.stabilizer": "gyro", "perturbations.trim_deg": 0.5},

@@ -51,6 +51,7 @@ LABELS = {
     "zmp-gyro-step": "the walk engine with the gyro and step timing",
     "zmp-heading": "the walk engine with the gyro and heading hold",
     "zmp-chance95": "the walk engine, chance constraint 0.95",
+    "zmp-k64": "the walk engine, a new best walked 64 times (racing stages 1, 4, 16, 64)",
     "zmp-flat": "the walk engine on the flat sole",
     "zmp-trim05": "the walk engine, trims within +-0.5 deg (searched and judged so)",
     "zmp-gyro-trim05": "the walk engine with the gyro, trims within +-0.5 deg (searched and judged so)",
