@@ -159,8 +159,10 @@ def long_run_choice_bullet(path: Path = HOLDOUT_RULES_LONG) -> list[str]:
     near = [c for run in runs for c in run if c["search_median_mm"] <= LONG_WALK_MM]
     seeds = ", ".join(map(str, met["seeds"]))
     top_met = sum(c["holdout_feasible"] for run in runs for c in run[:5])
-    return [f"- Why {met['budget']} walks hold less (seed{'s' * (len(met['seeds']) > 1)} {seeds}): the search ranks "
-            f"best the candidates whose 16 walks were luckiest. The {len(gap)} that met the chance constraint there held "
+    lucky = statistics.median(gap) >= 100 * HELD_GAIN
+    return [f"- How a {met['budget']}-walk run chooses (seed{'s' * (len(met['seeds']) > 1)} {seeds}): the search ranks "
+            f"best the candidates whose 16 walks were {'luckiest' if lucky else 'best, and its estimates hold up'}. "
+            f"The {len(gap)} that met the chance constraint there held "
             f"on {spread(gap, fmt='.0f')} points less of 16 hold-out walks (those past {LONG_WALK_MM:.0f} mm on "
             f"{spread([100 * c['holdout_share'] for c in far], fmt='.0f')} %, the others on "
             f"{spread([100 * c['holdout_share'] for c in near], fmt='.0f')} %); {top_met or 'none'} of the top 5 (of "
