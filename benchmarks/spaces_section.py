@@ -220,7 +220,7 @@ def budget_curve_bullet(rows: list[dict], config: str = "zmp", curve_seeds=(0, 1
     # Where the curve stops improving: the first budget past which the median held share gains less than
     # HELD_GAIN (a share of 50 draws moves in steps of 2 points, and seeds spread by 10-30).
     flat = next((a for a, b in zip(full, full[1:]) if held[b] - held[a] < HELD_GAIN), None)
-    partial = [b for b in seeds_at if b > full[-1] and b not in full]
+    partial = [b for b in seeds_at if b > full[-1]]
     if flat is not None:
         verdict = (f" The held share stops improving at {flat} walks ({100 * held[flat]:.0f} %, then "
                    + ", ".join(f"{100 * held[b]:.0f} % at {b}" for b in full if b > flat) + "), while the median "

@@ -29,9 +29,10 @@ import sys
 import tempfile
 from pathlib import Path
 
+from gaitopt.storage.rundb import DB_NAME, RunDatabase
+
 ROOT = Path(__file__).resolve().parents[1]
 CARRIED = ROOT / "benchmarks" / "results" / "unfinished"
-DB_NAME = "run.db"
 #: "/" of a run directory's path below the checkout, as it stands in a copy's file name.
 SEPARATOR = "+"
 
@@ -52,8 +53,8 @@ def evaluations(db_path: Path) -> int:
     """How many evaluations a run database holds, finished or not (0 where there is no database)."""
     if not db_path.exists():
         return 0
-    with contextlib.closing(sqlite3.connect(f"file:{db_path}?mode=ro", uri=True)) as con:
-        return con.execute("SELECT count(*) FROM evaluations").fetchone()[0]
+    with RunDatabase(db_path, readonly=True) as db:
+        return db.count()
 
 
 def save(run_dir: Path) -> Path:
