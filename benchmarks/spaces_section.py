@@ -289,7 +289,17 @@ def holdout_rule_bullet(results: list[dict], estimates: list[dict]) -> list[str]
     if oracle:
         text += (f", and the best of the 5 on the new draws themselves (`oracle`, which no run can do) holds on "
                  f"{spread(oracle['feasible_rate'], 100, '.0f')} %, short of {TARGET_HELD * 100:.0f} % too")
-    return [text + " (benchmarks/holdout_rule.py; [spaces.md](docs/benchmarks/spaces.md))."]
+    return [text + " (benchmarks/holdout_rule.py)."]
+
+
+def choice_pointer() -> list[str]:
+    """BENCHMARKS.md's pointer to how a run's result is chosen (the findings themselves are on spaces.md)."""
+    results, _ = holdout_results()
+    if not results and not HOLDOUT_RULES_LONG.exists():
+        return []
+    return ["- How a run chooses its result, whether that limits it at 600 walks, and why a 9600-walk run holds less "
+            "(its search ranks best the candidates whose 16 walks were luckiest): "
+            "[spaces.md](docs/benchmarks/spaces.md#how-the-result-is-chosen)."]
 
 
 #: benchmarks/without_factor.py's variants, as the pages name them.
@@ -398,9 +408,8 @@ def section(rows: list[dict]) -> list[str]:
             "own constraints (no fall, straight, upright).",
             *without_factor_bullet(rows),
             *budget_curve_bullet(rows),
-            *long_run_choice_bullet(),
             *own_time_bullet(rows),
-            *holdout_rule_bullet(*holdout_results()),
+            *choice_pointer(),
             "",
             "```sh",
             ".venv/bin/python benchmarks/robust.py --configs zmp --seeds 0 --budget 600 --draws 50 --workers 2 "
@@ -439,9 +448,9 @@ def per_seed_page(rows: list[dict]) -> list[str]:
                      if len(r["x"]) > len(ENGINE_NAMES) else "")
             out.append(f"- `{r['config']}` {r['budget']} walks, seed {r['seed']}: {values}{gains}")
     out.append("")
-    results, _ = holdout_results()
+    results, estimates = holdout_results()
     if results:
-        out += ["## How the result is chosen among the top 5", "",
+        out += ["## How the result is chosen", "",
                 "A run ends by walking its 5 best candidates on the nominal walk and 15 hold-out draws and keeping "
                 "the best robust score among those that meet the chance constraint (`score`). `share` keeps the "
                 "highest share of those 16 walks feasible (ties by the score); `chance95` the best score among those "
@@ -452,7 +461,8 @@ def per_seed_page(rows: list[dict]) -> list[str]:
                 "top 5.", ""]
         out += holdout_rule_lines(results)
         out += ["", "```sh", ".venv/bin/python benchmarks/holdout_rule.py --configs zmp --seeds 0 1 2 3 4 "
-                "--rules score share chance95 oracle --holdout-draws 45 --results benchmarks/results/holdout-rule.json", "```", ""]
+                "--rules score share chance95 oracle --holdout-draws 45 --results benchmarks/results/holdout-rule.json", "```", "",
+                *holdout_rule_bullet(results, estimates), *long_run_choice_bullet(), ""]
     return out
 
 
