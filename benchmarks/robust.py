@@ -56,7 +56,13 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   not searched (0 walks of search), verified as the others are (issue 37: which space holds best);
   `zmp-chance95` the walk engine with the chance constraint at 0.95 instead of 0.8: all 16 of a
   candidate's walks must hold (ceil(0.95 x 16) = 16; at 0.8, 13), so the search cannot trade 3
-  failed walks in 16 for distance (issue 37's target: 95 % of new draws); `zmp-flat` the walk engine
+  failed walks in 16 for distance (issue 37's target: 95 % of new draws); `zmp-k64` the walk engine with a
+  fourth racing stage (`[robust] stages = [1, 4, 16, 64]`): a candidate that keeps up for 16 walks runs 48 more
+  before it can become the best (the 9600-walk runs ranked best the candidates whose 16 walks were luckiest).
+  Its walks not run count as its nominal walk, as the default's do, so a candidate stopped after 16 with up
+  to 12 failures still meets the chance constraint (13 of 64 may fail); `zmp-k64-share` the same with them
+  failing in the share its walks run failed (`skipped_walks = "share"`), and `zmp-share` that rule alone
+  (stages 1, 4, 16); `zmp-flat` the walk engine
   on the flat sole (the toes' claim on today's default; the co-design is Eq. 1's alone); `zmp-trim05` the walk
   engine on a robot whose trims were set to within +-0.5 deg (`[perturbations] trim_deg = 0.5`, searched and
   judged so: another robot than the targets', not comparable with the other rows' shares), `zmp-gyro-trim05`
@@ -145,6 +151,8 @@ CONFIGS = {
     "zmp-default": {"gait.family": "zmp"},
     "zmp-chance95": {"gait.family": "zmp", "robust.chance": 0.95},
     "zmp-k64": {"gait.family": "zmp", "robust.stages": [1, 4, 16, 64]},
+    "zmp-k64-share": {"gait.family": "zmp", "robust.stages": [1, 4, 16, 64], "robust.skipped_walks": "share"},
+    "zmp-share": {"gait.family": "zmp", "robust.skipped_walks": "share"},
     "zmp-flat": {"gait.family": "zmp", "foot": "flat"},
     "zmp-trim05": {"gait.family": "zmp", "perturbations.trim_deg": 0.5},
     "zmp-gyro-trim05": {"gait.family": "zmp", "gait.stabilizer": "gyro", "perturbations.trim_deg": 0.5},

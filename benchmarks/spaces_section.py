@@ -52,6 +52,8 @@ LABELS = {
     "zmp-heading": "the walk engine with the gyro and heading hold",
     "zmp-chance95": "the walk engine, chance constraint 0.95",
     "zmp-k64": "the walk engine, a new best walked 64 times (racing stages 1, 4, 16, 64)",
+    "zmp-k64-share": "the same, its walks not run failing in the share its walks run failed",
+    "zmp-share": "the walk engine, a stopped candidate's walks not run failing in the share its walks run failed",
     "zmp-flat": "the walk engine on the flat sole",
     "zmp-trim05": "the walk engine, trims within +-0.5 deg (searched and judged so)",
     "zmp-gyro-trim05": "the walk engine with the gyro, trims within +-0.5 deg (searched and judged so)",
