@@ -397,8 +397,8 @@ def section(rows: list[dict]) -> list[str]:
            f"its seven parameters found gaits that hold on {held * 100:.0f} % of 50 new draws with walking "
            f"required, at a median perturbed Z_f of {forward:.1f} mm; on Eq. 1's 16 coefficients ({n_eq1} seeds) "
            f"{eq1 * 100:.0f} % at {eq1_forward:.1f} mm{eq1_gyro_text}.{gyro} Toed foot, sao, searched at RK4 2.5 ms, chosen among the "
-           "top 5 on 15 hold-out draws, judged on 50 new draws (seed 12345) at RK4 1 ms; 2026-12-23/24 (a verify walk "
-           "2.4-2.6 s; 9600 walks: 0.9 s). Median [min - max] over the seeds; each seed: "
+           "top 5 on 15 hold-out draws, judged on 50 new draws (seed 12345) at RK4 1 ms; 2026-12-23..25 (a verify walk "
+           "2.4-2.6 s; the 9600-walk runs and the `zmp-k64`, `zmp-share` and `zmp-flat` runs: 0.9-1.1 s). Median [min - max] over the seeds; each seed: "
            "[spaces.md](docs/benchmarks/spaces.md).", ""]
     out += summary_table(rows)
     out += ["",
