@@ -250,6 +250,38 @@ def budget_curve_bullet(rows: list[dict], config: str = "zmp", curve_seeds=(0, 1
             + (f" Still to run: {'; '.join(missing)}." if missing else "")]
 
 
+#: The configs that change how racing's stopped candidates are scored or how far racing goes, against `zmp`.
+SCORING_CONFIGS = ("zmp-share", "zmp-k64-share", "zmp-k64")
+
+
+def scoring_bullet(rows: list[dict]) -> list[str]:
+    """How a candidate stopped by racing is scored, and a fourth stage: each config against `zmp` on the seeds it
+    has, at the default's budget (benchmarks/robust.py's `zmp-share`, `zmp-k64-share`, `zmp-k64`)."""
+    base = {r["seed"]: r for r in rows if r["config"] == "zmp" and r["budget"] == DEFAULT_BUDGET}
+    parts = []
+    for config in SCORING_CONFIGS:
+        runs = [r for r in rows if r["config"] == config and r["budget"] == DEFAULT_BUDGET and r["seed"] in base]
+        if not runs:
+            continue
+        seeds = [r["seed"] for r in runs]
+        ref = [base[s] for s in seeds]
+        both = sum(r["verified_feasible_rate"] >= b["verified_feasible_rate"] and
+                   r["verified_forward_median_mm"] >= b["verified_forward_median_mm"] for r, b in zip(runs, ref))
+        parts.append(f"`{config}` (seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}) "
+                     f"{spread([r['verified_feasible_rate'] for r in runs], 100, '.0f')} % held at "
+                     f"{spread([r['verified_forward_median_mm'] for r in runs])} mm against `zmp`'s "
+                     f"{spread([b['verified_feasible_rate'] for b in ref], 100, '.0f')} % at "
+                     f"{spread([b['verified_forward_median_mm'] for b in ref])} mm, at least as good on both in "
+                     f"{both} of {len(runs)}")
+    if not parts:
+        return []
+    return ["- How a candidate stopped by racing is scored (today: its walks not run count as its nominal walk, so one "
+            "stopped after 4 walks with up to 3 failures, or with K = 64 after 16 with up to 12, carries no chance penalty; "
+            "`share`: they fail in the share its walks run failed), at 600 walks: " + "; ".join(parts)
+            + ". The `zmp` rows are from the slower hosts, these from the 0.9-1.1 s one (another draw of sao's "
+              "BLAS kernels), so a new default waits for `zmp` re-run beside them."]
+
+
 def own_time_bullet(rows: list[dict]) -> list[str]:
     """Issue 37's target for the search's own time (at most 20 % of the walks'), from the rows that record CPU,
     by budget (a refit's cost grows with the rows, so the share grows with the budget)."""
@@ -400,7 +432,7 @@ def section(rows: list[dict]) -> list[str]:
            "top 5 on 15 hold-out draws, judged on 50 new draws (seed 12345) at RK4 1 ms; 2026-12-23..25 (a verify walk "
            "2.4-2.6 s; the 9600-walk runs and the `zmp-k64`, `zmp-share` and `zmp-flat` runs: 0.9-1.1 s). Median [min - max] over the seeds; each seed: "
            "[spaces.md](docs/benchmarks/spaces.md).", ""]
-    out += summary_table(rows)
+    out += summary_table([r for r in rows if r["config"] not in SCORING_CONFIGS])  # theirs: scoring_bullet
     out += ["",
             "- **Not met** (issue 37's targets for the default): " + ("; ".join(unmet) if unmet else "none") + ".",
             "- What breaks the walk engine's results most (the constraint most of the 50 draws fail): "
@@ -410,6 +442,7 @@ def section(rows: list[dict]) -> list[str]:
             "own constraints (no fall, straight, upright).",
             *without_factor_bullet(rows),
             *budget_curve_bullet(rows),
+            *scoring_bullet(rows),
             *own_time_bullet(rows),
             *choice_pointer(),
             "",
