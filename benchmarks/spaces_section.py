@@ -30,6 +30,8 @@ HAND_SET_HELD, HAND_SET_FORWARD_MM = 0.94, 172.8
 HOLDOUT_RULES = ROOT / "benchmarks" / "results" / "holdout-rule.json"
 #: The same at 9600 walks, with the `met` rule's candidates (their search and hold-out shares).
 HOLDOUT_RULES_LONG = ROOT / "benchmarks" / "results" / "holdout-rule-b9600.json"
+#: `zmp` re-run on the host of the scoring configs' runs (robust.py --out runs/bench-spaces-night), beside them.
+RERUN_ROWS = ROOT / "benchmarks" / "results" / "bench-spaces-rerun-rows.json"
 #: benchmarks/without_factor.py's results: the rows' results on verify's draws with one factor taken away.
 WITHOUT_FACTOR = ROOT / "benchmarks" / "results" / "without-factor.json"
 HEADING = "## Which design space holds: Eq. 1's coefficients or the ZMP walk engine's parameters?"
@@ -275,11 +277,19 @@ def scoring_bullet(rows: list[dict]) -> list[str]:
                      f"{both} of {len(runs)}")
     if not parts:
         return []
+    rerun = [r for r in load_rows(RERUN_ROWS) if r["budget"] == DEFAULT_BUDGET] if RERUN_ROWS.exists() else []
+    if rerun:
+        seeds = [r["seed"] for r in rerun]
+        parts.append(f"`zmp` re-run on their host (seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}) "
+                     f"{spread([r['verified_feasible_rate'] for r in rerun], 100, '.0f')} % at "
+                     f"{spread([r['verified_forward_median_mm'] for r in rerun])} mm, where the slower hosts' runs of "
+                     f"those seeds gave {spread([base[s]['verified_feasible_rate'] for s in seeds], 100, '.0f')} % at "
+                     f"{spread([base[s]['verified_forward_median_mm'] for s in seeds])} mm")
     return ["- How a candidate stopped by racing is scored (today: its walks not run count as its nominal walk, so one "
             "stopped after 4 walks with up to 3 failures, or with K = 64 after 16 with up to 12, carries no chance penalty; "
             "`share`: they fail in the share its walks run failed), at 600 walks: " + "; ".join(parts)
             + ". The `zmp` rows are from the slower hosts, these from the 0.9-1.1 s one (another draw of sao's "
-              "BLAS kernels), so a new default waits for `zmp` re-run beside them."]
+              "BLAS kernels)" + ("" if rerun else ", so a new default waits for `zmp` re-run beside them") + "."]
 
 
 def own_time_bullet(rows: list[dict]) -> list[str]:
