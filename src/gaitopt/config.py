@@ -80,7 +80,8 @@ class RobustOptions:
     #: What a candidate stopped by racing counts its walks not run as: "nominal" (as its nominal
     #: walk), "observed" (as its perturbed walks that were run) or "share" (as all its walks run, in
     #: turn): problem.robust_score. "observed" was worse in seeds 0-2 of benchmarks/robust.py
-    #: (BENCHMARKS.md, "The robust objective").
+    #: (docs/benchmarks/robust.md, Eq. 1's space); "share" on the walk engine (`zmp-share`, seeds 0-4)
+    #: held as often and walked further (BENCHMARKS.md, "Which design space holds").
     skipped_walks: str = "nominal"
     #: What the chance constraint's penalty measures: "penalty" (the mean P of the walks it looks
     #: at) or "count" (the same plus a cost for each of them that failed): problem.robust_score.
