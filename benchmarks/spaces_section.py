@@ -280,16 +280,18 @@ def scoring_bullet(rows: list[dict]) -> list[str]:
     rerun = [r for r in load_rows(RERUN_ROWS) if r["budget"] == DEFAULT_BUDGET] if RERUN_ROWS.exists() else []
     if rerun:
         seeds = [r["seed"] for r in rerun]
+        same = sum(r["x"] == base[r["seed"]]["x"] for r in rerun)
         parts.append(f"`zmp` re-run on their host (seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}) "
                      f"{spread([r['verified_feasible_rate'] for r in rerun], 100, '.0f')} % at "
-                     f"{spread([r['verified_forward_median_mm'] for r in rerun])} mm, where the slower hosts' runs of "
-                     f"those seeds gave {spread([base[s]['verified_feasible_rate'] for s in seeds], 100, '.0f')} % at "
-                     f"{spread([base[s]['verified_forward_median_mm'] for s in seeds])} mm")
+                     f"{spread([r['verified_forward_median_mm'] for r in rerun])} mm, the slower hosts' result "
+                     f"bit for bit in {same} of {len(rerun)}")
     return ["- How a candidate stopped by racing is scored (today: its walks not run count as its nominal walk, so one "
             "stopped after 4 walks with up to 3 failures, or with K = 64 after 16 with up to 12, carries no chance penalty; "
             "`share`: they fail in the share its walks run failed), at 600 walks: " + "; ".join(parts)
             + ". The `zmp` rows are from the slower hosts, these from the 0.9-1.1 s one (another draw of sao's "
-              "BLAS kernels)" + ("" if rerun else ", so a new default waits for `zmp` re-run beside them") + "."]
+              "BLAS kernels)" + (", but the re-run says the host did not move them" if rerun and all(
+                  r["x"] == base[r["seed"]]["x"] for r in rerun) else "" if rerun else
+                  ", so a new default waits for `zmp` re-run beside them") + "."]
 
 
 def own_time_bullet(rows: list[dict]) -> list[str]:
