@@ -278,9 +278,9 @@ def scoring_bullet(rows: list[dict]) -> list[str]:
     if not parts:
         return []
     rerun = [r for r in load_rows(RERUN_ROWS) if r["budget"] == DEFAULT_BUDGET] if RERUN_ROWS.exists() else []
+    same = sum(r["x"] == base[r["seed"]]["x"] for r in rerun)
     if rerun:
         seeds = [r["seed"] for r in rerun]
-        same = sum(r["x"] == base[r["seed"]]["x"] for r in rerun)
         parts.append(f"`zmp` re-run on their host (seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}) "
                      f"{spread([r['verified_feasible_rate'] for r in rerun], 100, '.0f')} % at "
                      f"{spread([r['verified_forward_median_mm'] for r in rerun])} mm, the slower hosts' result "
@@ -289,9 +289,8 @@ def scoring_bullet(rows: list[dict]) -> list[str]:
             "stopped after 4 walks with up to 3 failures, or with K = 64 after 16 with up to 12, carries no chance penalty; "
             "`share`: they fail in the share its walks run failed), at 600 walks: " + "; ".join(parts)
             + ". The `zmp` rows are from the slower hosts, these from the 0.9-1.1 s one (another draw of sao's "
-              "BLAS kernels)" + (", but the re-run says the host did not move them" if rerun and all(
-                  r["x"] == base[r["seed"]]["x"] for r in rerun) else "" if rerun else
-                  ", so a new default waits for `zmp` re-run beside them") + "."]
+              "BLAS kernels)" + (", but the re-run says the host did not move them" if rerun and same == len(rerun)
+                                 else "" if rerun else ", so a new default waits for `zmp` re-run beside them") + "."]
 
 
 def own_time_bullet(rows: list[dict]) -> list[str]:
