@@ -339,8 +339,7 @@ def holdout_rule_bullet(results: list[dict], estimates: list[dict]) -> list[str]
 
 def choice_pointer() -> list[str]:
     """BENCHMARKS.md's pointer to how a run's result is chosen (the findings themselves are on spaces.md)."""
-    results, _ = holdout_results()
-    if not results and not HOLDOUT_RULES_LONG.exists():
+    if not holdout_results()[0]:  # spaces.md has the section only with these rules (per_seed_page)
         return []
     return ["- How a run chooses its result, whether that limits it at 600 walks, and why a 9600-walk run holds less "
             "(its search ranks best the candidates whose 16 walks were luckiest): "
