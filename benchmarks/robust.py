@@ -6,7 +6,7 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `walking` (the default until issue 37, Eq. 1's 16 coefficients): walking required, searched at the
   search setting (RK4 2.5 ms), racing in stages 1/4/16 against the incumbent with fresh draws per
   batch, the result chosen among the top 5 on 15 hold-out draws at the verify setting. Every config
-  but the `zmp` ones is on Eq. 1's space (`PAPER`); `zmp` is today's default (config.DEFAULT_SPACE);
+  but the `zmp` ones is on Eq. 1's space (`PAPER`); `zmp-share` is today's default (config.DEFAULT_SPACE);
 - `previous` (the default until issue 19): no walking constraints, K = 5 walks (racing after the
   nominal one) on 4 draws shared by the whole run, searched at the verify setting (RK4 1 ms);
 - `paper`: the paper's Eq. 16 on the nominal walk, searched at the search setting;
@@ -38,6 +38,9 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   the share its walks run failed, the nominal one included (`skipped_walks = "share"`): a candidate
   whose nominal walk failed by a hair and one whose perturbed walks slid are scored on one footing
   (issue 20's robust target: verified feasibility).
+- `walking-share`: `walking` with the default's rule for a stopped candidate (`skipped_walks =
+  "share"`) alone, without `counted`'s count measure: whether the rule that helped on the walk engine
+  helps on Eq. 1's space, where the package's default applies it too.
 - `stages-8`: `walking` with racing's middle stage at 8 walks instead of 4 (`[robust] stages =
   [1, 8, 16]`): a candidate stopped by racing has shown 7 perturbed walks, not 3. Its 8 walks not
   run count as its nominal one, and 4 or more failures among the 7 break the chance constraint (of
@@ -47,7 +50,7 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
 - `gyro`: `walking` with the torso-rate feedback and its four gains designed beside the gait
   (`--stabilizer gyro`, gait.space): the one change measured to buy robustness under the previous
   objective (BENCHMARKS.md, "What the search can express"), tried on the robust target.
-- `zmp` (the default): the robust objective on the ZMP walk engine's parameters instead of Eq. 1's 16 coefficients
+- `zmp` (the default until 2026-12-25): the robust objective on the ZMP walk engine's parameters instead of Eq. 1's 16 coefficients
   (`--space zmp`, zmp.space: step length, cycle, CoM height, foot lift, ZMP margin, double support,
   trunk pitch; each candidate planned by placo in the worker), prior centred on placo's default walk;
   `zmp-gyro` the same with the gyro's four gains beside them; `zmp-step` with step timing (a swing foot
@@ -59,10 +62,11 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   failed walks in 16 for distance (issue 37's target: 95 % of new draws); `zmp-k64` the walk engine with a
   fourth racing stage (`[robust] stages = [1, 4, 16, 64]`): a candidate that keeps up for 16 walks runs 48 more
   before it can become the best (the 9600-walk runs ranked best the candidates whose 16 walks were luckiest).
-  Its walks not run count as its nominal walk, as the default's do, so a candidate stopped after 16 with up
+  Its walks not run count as its nominal walk, as `zmp`'s do, so a candidate stopped after 16 with up
   to 12 failures still meets the chance constraint (13 of 64 may fail); `zmp-k64-share` the same with them
   failing in the share its walks run failed (`skipped_walks = "share"`), and `zmp-share` that rule alone
-  (stages 1, 4, 16); `zmp-flat` the walk engine
+  (stages 1, 4, 16: today's default, problem.DEFAULT_SKIPPED_WALKS; every other config names the rule
+  it was measured under, `NOMINAL`); `zmp-flat` the walk engine
   on the flat sole (the toes' claim on today's default; the co-design is Eq. 1's alone); `zmp-trim05` the walk
   engine on a robot whose trims were set to within +-0.5 deg (`[perturbations] trim_deg = 0.5`, searched and
   judged so: another robot than the targets', not comparable with the other rows' shares), `zmp-gyro-trim05`
@@ -123,9 +127,15 @@ def short_foot_centre() -> list[float]:
     return [float(v) for v in RunConfig(gait=GaitSpace(codesign="foot")).problem("search").prior_centre()]
 
 
+#: How a stopped candidate's walks not run counted when every config below but `zmp-share` and
+#: `zmp-k64-share` was measured (problem.DEFAULT_SKIPPED_WALKS is "share" since 2026-12-25): named,
+#: so that their stored rows stay what they were.
+NOMINAL = {"robust.skipped_walks": "nominal"}
 #: Eq. 1's space, named: every config below but the `zmp` ones was measured on it, when it was the
 #: package's default (config.DEFAULT_SPACE is the walk engine's now).
-PAPER = {"gait.family": "paper"}
+PAPER = {"gait.family": "paper", **NOMINAL}
+#: The walk engine's space as the `zmp` configs were measured on it (`zmp-share` is today's default).
+ENGINE = {"gait.family": "zmp", **NOMINAL}
 CONFIGS = {
     "walking": PAPER,
     "previous": {**PAPER, "walking.required": False, "robust.stages": [1, 5], "robust.fresh_draws": False,
@@ -140,22 +150,23 @@ CONFIGS = {
     "observed": {**PAPER, "robust.skipped_walks": "observed"},
     "single-network": {**PAPER, "sao.surrogate.n_models": 1},
     "counted": {**PAPER, "robust.skipped_walks": "share", "robust.chance_measure": "count"},
+    "walking-share": {**PAPER, "robust.skipped_walks": "share"},
     "stages-8": {**PAPER, "robust.stages": [1, 8, 16]},
     "gyro": {**PAPER, "gait.stabilizer": "gyro"},
     "gyro-prior": {**PAPER, "gait.stabilizer": "gyro", "prior_centre": gyro_prior_centre()},
-    "zmp": {"gait.family": "zmp"},
-    "zmp-gyro": {"gait.family": "zmp", "gait.stabilizer": "gyro"},
-    "zmp-step": {"gait.family": "zmp", "gait.stabilizer": "step"},
-    "zmp-gyro-step": {"gait.family": "zmp", "gait.stabilizer": "gyro+step"},
-    "zmp-heading": {"gait.family": "zmp", "gait.stabilizer": "gyro+heading"},
-    "zmp-default": {"gait.family": "zmp"},
-    "zmp-chance95": {"gait.family": "zmp", "robust.chance": 0.95},
-    "zmp-k64": {"gait.family": "zmp", "robust.stages": [1, 4, 16, 64]},
-    "zmp-k64-share": {"gait.family": "zmp", "robust.stages": [1, 4, 16, 64], "robust.skipped_walks": "share"},
-    "zmp-share": {"gait.family": "zmp", "robust.skipped_walks": "share"},
-    "zmp-flat": {"gait.family": "zmp", "foot": "flat"},
-    "zmp-trim05": {"gait.family": "zmp", "perturbations.trim_deg": 0.5},
-    "zmp-gyro-trim05": {"gait.family": "zmp", "gait.stabilizer": "gyro", "perturbations.trim_deg": 0.5},
+    "zmp": ENGINE,
+    "zmp-gyro": {**ENGINE, "gait.stabilizer": "gyro"},
+    "zmp-step": {**ENGINE, "gait.stabilizer": "step"},
+    "zmp-gyro-step": {**ENGINE, "gait.stabilizer": "gyro+step"},
+    "zmp-heading": {**ENGINE, "gait.stabilizer": "gyro+heading"},
+    "zmp-default": ENGINE,
+    "zmp-chance95": {**ENGINE, "robust.chance": 0.95},
+    "zmp-k64": {**ENGINE, "robust.stages": [1, 4, 16, 64]},
+    "zmp-k64-share": {**ENGINE, "robust.stages": [1, 4, 16, 64], "robust.skipped_walks": "share"},
+    "zmp-share": {**ENGINE, "robust.skipped_walks": "share"},
+    "zmp-flat": {**ENGINE, "foot": "flat"},
+    "zmp-trim05": {**ENGINE, "perturbations.trim_deg": 0.5},
+    "zmp-gyro-trim05": {**ENGINE, "gait.stabilizer": "gyro", "perturbations.trim_deg": 0.5},
 }
 #: Configs that are not searched: their prior centre (the space's default design) is verified as it is.
 UNSEARCHED = ("zmp-default",)

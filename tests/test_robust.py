@@ -31,17 +31,17 @@ def test_a_stopped_candidates_skipped_walks_count_as_its_nominal_or_as_its_pertu
     # Stopped after 4 of 16 walks, one of its 3 perturbed walks failed (P = 3). "nominal": the 12
     # skipped walks count as the feasible nominal one, so 15 of 16 are feasible and P_chance is 0.
     p, z = [0.0, 0.0, 3.0, 0.0], [90.0, 80.0, 70.0, 60.0]
-    s = robust_score(p, z, 16, 0.2, 0.8)
+    s = robust_score(p, z, 16, 0.2, 0.8, skipped="nominal")
     assert s["chance_penalty"] == 0.0 and s["objective"] == -s["forward_q_mm"] and not s["feasible"]
     # "observed": they repeat the perturbed walks (0, 3, 0) four times: 3 + 8 = 11 feasible walks of
     # 16, and the 13 smallest penalties are 11 zeros and two 3s.
     s = robust_score(p, z, 16, 0.2, 0.8, skipped="observed")
     assert s["chance_penalty"] == pytest.approx(6.0 / 13.0) and not s["feasible"]
     assert s["objective"] == pytest.approx(-s["forward_q_mm"] + GAMMA * 6.0 / 13.0)
-    assert s["forward_q_mm"] == robust_score(p, z, 16, 0.2, 0.8)["forward_q_mm"]  # over the walks run
+    assert s["forward_q_mm"] == robust_score(p, z, 16, 0.2, 0.8, skipped="nominal")["forward_q_mm"]  # over the walks run
     # With only the nominal walk run, or every walk, the two agree.
     for walks in (([2.0], [50.0]), ([0.0, 1.0, 0.0, 0.0, 0.0], [50.0, 40.0, 30.0, 20.0, 10.0])):
-        assert robust_score(*walks, 5, 0.2, 0.8, skipped="observed") == robust_score(*walks, 5, 0.2, 0.8)
+        assert robust_score(*walks, 5, 0.2, 0.8, skipped="observed") == robust_score(*walks, 5, 0.2, 0.8, skipped="nominal")
     with pytest.raises(ValueError, match="skipped"):
         robust_score(p, z, 16, 0.2, 0.8, skipped="optimistic")
 
@@ -51,14 +51,16 @@ def test_the_share_rule_fills_skipped_walks_in_the_share_the_walks_run_failed():
     # (13 of 16 count feasible, P_chance 0); "share" repeats all 4 walks, so 4 of 16 are feasible and
     # the 13 smallest penalties are 4 zeros and nine 2s.
     p, z = [0.0, 2.0, 2.0, 2.0], [90.0, 80.0, 70.0, 60.0]
-    assert robust_score(p, z, 16, 0.2, 0.8)["chance_penalty"] == 0.0
+    assert robust_score(p, z, 16, 0.2, 0.8, skipped="nominal")["chance_penalty"] == 0.0
     s = robust_score(p, z, 16, 0.2, 0.8, skipped="share")
+    assert robust_score(p, z, 16, 0.2, 0.8) == s  # the default since 2026-12-25
     assert s["chance_penalty"] == pytest.approx(9 * 2.0 / 13) and not s["feasible"]
     # A failed nominal walk alone is a share of none: every walk counts as it, as under "nominal".
-    assert robust_score([0.3], [90.0], 16, 0.2, 0.8, skipped="share") == robust_score([0.3], [90.0], 16, 0.2, 0.8)
+    assert robust_score([0.3], [90.0], 16, 0.2, 0.8, skipped="share") == robust_score([0.3], [90.0], 16, 0.2, 0.8,
+                                                                                      skipped="nominal")
     # Every walk run: nothing to fill, the rules agree.
     walks = ([0.0, 1.0, 0.0, 0.0, 0.0], [50.0, 40.0, 30.0, 20.0, 10.0])
-    assert robust_score(*walks, 5, 0.2, 0.8, skipped="share") == robust_score(*walks, 5, 0.2, 0.8)
+    assert robust_score(*walks, 5, 0.2, 0.8, skipped="share") == robust_score(*walks, 5, 0.2, 0.8, skipped="nominal")
 
 
 def test_the_count_measure_adds_a_cost_per_failed_walk_and_keeps_the_penalty_in_full():
@@ -98,9 +100,14 @@ def test_skipped_walks_reaches_the_problem_and_stays_out_of_old_runs_identity():
     from gaitopt.config import RunConfig, load_config
     from gaitopt.errors import InputError
 
+    # The default ("share") is in a run's identity; "nominal", the rule stored runs were made under, is not.
     default = RunConfig()
-    assert "skipped_walks" not in default.identity()["robust"]
-    assert "skipped_walks" not in default.problem("search").key()
+    assert default.problem("search").skipped_walks == "share"
+    assert default.identity()["robust"]["skipped_walks"] == "share"
+    assert default.problem("search").key()["skipped_walks"] == "share"
+    old = load_config(None, {"robust.skipped_walks": "nominal"})
+    assert "skipped_walks" not in old.identity()["robust"]
+    assert "skipped_walks" not in old.problem("search").key()
     observed = load_config(None, {"robust.skipped_walks": "observed"})
     assert observed.problem("search").skipped_walks == "observed"
     assert observed.identity()["robust"]["skipped_walks"] == "observed"

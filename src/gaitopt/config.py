@@ -25,7 +25,7 @@ from .optimizers.peers import NevergradOptions, OptunaGpOptions, OptunaTpeOption
 from .optimizers.sao import LOCAL_CHOICES, SaoOptions
 from .optimizers.surrogate import SurrogateOptions
 from .problem.defaults import DEFAULT_BOUNDS
-from .problem.problem import CHANCE_MEASURES, SKIPPED_WALKS, WalkingConstraints
+from .problem.problem import CHANCE_MEASURES, DEFAULT_SKIPPED_WALKS, SKIPPED_WALKS, WalkingConstraints
 from .robot.foot_design import DEFAULT_FOOT_START, FOOT_RANGES, FOOT_STARTS, FOOT_VARIABLES
 from .robot.parameters import FOOT_NAMES, SERVO_RANGES, ServoParams
 from .simulation.perturbations import PerturbationRanges
@@ -77,12 +77,14 @@ class RobustOptions:
     #: candidate was searched on, walked at the verify setting (`[simulation]`).
     holdout_top: int = 5
     holdout_draws: int = 15
-    #: What a candidate stopped by racing counts its walks not run as: "nominal" (as its nominal
-    #: walk), "observed" (as its perturbed walks that were run) or "share" (as all its walks run, in
-    #: turn): problem.robust_score. "observed" was worse in seeds 0-2 of benchmarks/robust.py
-    #: (docs/benchmarks/robust.md, Eq. 1's space); "share" on the walk engine (`zmp-share`, seeds 0-4)
-    #: held as often and walked further (BENCHMARKS.md, "Which design space holds").
-    skipped_walks: str = "nominal"
+    #: What a candidate stopped by racing counts its walks not run as: "share" (as all its walks run,
+    #: in turn: the default since 2026-12-25), "nominal" (as its nominal walk: the default before, so
+    #: a candidate stopped after 4 walks with 3 failures carried no chance penalty) or "observed" (as
+    #: its perturbed walks that were run): problem.robust_score. On the walk engine "share"
+    #: (benchmarks/robust.py's `zmp-share`, seeds 0-4) held as often as "nominal" and walked further
+    #: (BENCHMARKS.md, "Which design space holds"); "observed" was worse in seeds 0-2 on Eq. 1's space
+    #: (docs/benchmarks/robust.md).
+    skipped_walks: str = DEFAULT_SKIPPED_WALKS
     #: What the chance constraint's penalty measures: "penalty" (the mean P of the walks it looks
     #: at) or "count" (the same plus a cost for each of them that failed): problem.robust_score.
     chance_measure: str = "penalty"

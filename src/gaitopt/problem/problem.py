@@ -437,6 +437,10 @@ class GaitProblem(Problem):
 
 #: How the walks a racing candidate did not run count in its chance constraint (`robust_score`).
 SKIPPED_WALKS = ("nominal", "observed", "share")
+#: The default since 2026-12-25: a stopped candidate's walks not run fail in the share its walks run
+#: failed. "nominal" (the default before, which stored runs used) lets a candidate stopped after 4 of
+#: 16 walks with 3 failures carry no chance penalty (BENCHMARKS.md, "Which design space holds").
+DEFAULT_SKIPPED_WALKS = "share"
 #: What the chance constraint's penalty measures (`robust_score`): "penalty", the mean P of the m
 #: walks it looks at (the constraints' own units); "count", the same plus FAILED_WALK_COST for each of
 #: them that failed (`failed_walk_weight`), so how many walks failed weighs beside by how much.
@@ -456,7 +460,7 @@ def failed_walk_weight(penalties):
 
 
 def robust_score(penalties, forwards_mm, walks: int, quantile: float, chance: float,
-                 skipped: str = "nominal", measure: str = "penalty") -> dict:
+                 skipped: str = DEFAULT_SKIPPED_WALKS, measure: str = "penalty") -> dict:
     """The robust score of one design from its walks (pure).
 
     penalties, forwards_mm: the P and Z_f of the walks that were run, nominal first. A racing
@@ -554,7 +558,7 @@ class RobustGaitProblem(GaitProblem):
     incumbent: float = math.inf
     responses: tuple = ROBUST_RESPONSES
     #: What a stopped candidate's walks not run count as in its score (`robust_score`'s `skipped`).
-    skipped_walks: str = "nominal"
+    skipped_walks: str = DEFAULT_SKIPPED_WALKS
     #: What the chance constraint's penalty measures (`robust_score`'s `measure`).
     chance_measure: str = "penalty"
 
