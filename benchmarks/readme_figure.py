@@ -1,7 +1,7 @@
 """The README's picture: a frame of the default's seed-0 gait beside where each searched space's results hold.
 
-Left: the design that `benchmarks/robust.py --configs zmp --seeds 0` found (the default configuration,
-so `make demo`'s gait on that host), walked once on the toed robot at the verify setting and rendered
+Left: the design that `benchmarks/robust.py --configs zmp-share --seeds 0` found (the default
+configuration, so `make demo`'s gait on that host), walked once on the toed robot at the verify setting and rendered
 with the video's renderer (`gaitopt.report._render.render_frames`, the camera the video uses).
 Right: every run of `benchmarks/results/bench-spaces-rows.json` (BENCHMARKS.md, "Which design space
 holds"), its verified median Z_f against the share of 50 new draws on which it holds with walking
@@ -33,7 +33,8 @@ ROOT = Path(__file__).resolve().parent.parent
 ROWS = ROOT / "benchmarks" / "results" / "bench-spaces-rows.json"
 #: How each config of the comparison is drawn: label, marker, colour.
 STYLE = {
-    "zmp": ("walk engine, searched (the default)", "o", "tab:blue"),
+    "zmp-share": ("walk engine, searched (the default)", "o", "tab:blue"),
+    "zmp": ("walk engine, searched (the default before 2026-12-25)", "v", "tab:orange"),
     "zmp-gyro": ("walk engine with the gyro, searched", "D", "tab:purple"),
     "zmp-chance95": ("walk engine, chance 0.95", "s", "tab:cyan"),
     "zmp-default": ("placo's default walk, unsearched", "*", "tab:green"),
@@ -41,6 +42,8 @@ STYLE = {
 }
 #: The budget of the runs drawn (the demo's); the budget curve's other runs are BENCHMARKS.md's.
 BUDGET = 600
+#: The default configuration's config in the rows (its seed 0 is the frame on the left).
+DEFAULT_CONFIG = "zmp-share"
 #: Issue 37's targets for the default: held on 95 % of new draws, a median perturbed Z_f of 200 mm.
 TARGET_RATE, TARGET_MM = 0.95, 200.0
 
@@ -74,7 +77,7 @@ def holds_axes(ax, rows: dict) -> None:
     drawn = [r["verified_forward_median_mm"] for key, r in rows.items() if f"-b{BUDGET}-" in key
              and r["config"] in STYLE]
     ax.set_xlim(0, max(260.0, 1.08 * max(drawn, default=0.0)))  # every run on the page
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=8, loc="lower right")  # the runs sit above 50 % or left of 120 mm
     ax.grid(alpha=0.3)
 
 
@@ -89,7 +92,7 @@ def main() -> None:
     if not os.environ.get("MUJOCO_GL"):
         parser.error("set MUJOCO_GL (egl, or osmesa) before running: the frame is rendered offscreen")
     rows = json.loads(Path(args.rows).read_text())
-    seed0 = rows[f"zmp-b{BUDGET}-s0-d50"]
+    seed0 = rows[f"{DEFAULT_CONFIG}-b{BUDGET}-s0-d50"]
     frame, metrics = walk_frame(seed0["x"], args.time, 480, 480, args.view)
     fig, (left, right) = plt.subplots(1, 2, figsize=(11.0, 4.6), dpi=args.dpi, gridspec_kw={"width_ratios": [1.0, 1.3]})
     left.imshow(frame)

@@ -66,7 +66,8 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   to 12 failures still meets the chance constraint (13 of 64 may fail); `zmp-k64-share` the same with them
   failing in the share its walks run failed (`skipped_walks = "share"`), and `zmp-share` that rule alone
   (stages 1, 4, 16: today's default, problem.DEFAULT_SKIPPED_WALKS; every other config names the rule
-  it was measured under, `NOMINAL`); `zmp-flat` the walk engine
+  it was measured under, `NOMINAL`), `zmp-gyro-share` and `zmp-flat-share` `zmp-gyro` and `zmp-flat`
+  under that rule (the gyro's option and the toes' claim on today's default); `zmp-flat` the walk engine
   on the flat sole (the toes' claim on today's default; the co-design is Eq. 1's alone); `zmp-trim05` the walk
   engine on a robot whose trims were set to within +-0.5 deg (`[perturbations] trim_deg = 0.5`, searched and
   judged so: another robot than the targets', not comparable with the other rows' shares), `zmp-gyro-trim05`
@@ -165,6 +166,8 @@ CONFIGS = {
     "zmp-k64-share": {**ENGINE, "robust.stages": [1, 4, 16, 64], "robust.skipped_walks": "share"},
     "zmp-share": {**ENGINE, "robust.skipped_walks": "share"},
     "zmp-flat": {**ENGINE, "foot": "flat"},
+    "zmp-flat-share": {**ENGINE, "foot": "flat", "robust.skipped_walks": "share"},
+    "zmp-gyro-share": {**ENGINE, "gait.stabilizer": "gyro", "robust.skipped_walks": "share"},
     "zmp-trim05": {**ENGINE, "perturbations.trim_deg": 0.5},
     "zmp-gyro-trim05": {**ENGINE, "gait.stabilizer": "gyro", "perturbations.trim_deg": 0.5},
 }

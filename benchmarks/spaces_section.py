@@ -39,6 +39,9 @@ NEXT_HEADING = "## Is the slip rule right?"
 #: Issue 37's targets for the default (median of seeds 0-4 at the demo's budget, 50 new draws).
 TARGET_HELD, TARGET_SURVIVAL, TARGET_FORWARD_MM = 0.95, 0.98, 200.0
 DEFAULT_BUDGET = 600
+#: The default's config (benchmarks/robust.py), and the one it replaced on 2026-12-25 (a stopped candidate's
+#: walks not run counted as its nominal walk), whose seeds most of the other rows were measured beside.
+DEFAULT_CONFIG, BEFORE_CONFIG = "zmp-share", "zmp"
 #: The budget curve: the held share still improves while its median gains at least 5 points from one budget to
 #: the next, and the median perturbed Z_f still grows while it gains at least 10 mm.
 HELD_GAIN, FORWARD_GAIN_MM = 0.05, 10.0
@@ -47,19 +50,22 @@ LONG_WALK_MM = 300.0
 #: Each config in the order of the tables, with what it is (benchmarks/robust.py's CONFIGS).
 LABELS = {
     "zmp-default": "placo's default walk, not searched",
-    "zmp": "the walk engine, searched (the default)",
+    "zmp-share": "the walk engine, searched (the default)",
+    "zmp": "the same, a stopped candidate's walks not run counted as its nominal one (the default until 2026-12-25)",
+    "zmp-gyro-share": "the default with the gyro's four gains",
     "zmp-gyro": "the walk engine with the gyro's four gains",
     "zmp-step": "the walk engine with step timing",
     "zmp-gyro-step": "the walk engine with the gyro and step timing",
     "zmp-heading": "the walk engine with the gyro and heading hold",
     "zmp-chance95": "the walk engine, chance constraint 0.95",
     "zmp-k64": "the walk engine, a new best walked 64 times (racing stages 1, 4, 16, 64)",
-    "zmp-k64-share": "the same, its walks not run failing in the share its walks run failed",
-    "zmp-share": "the walk engine, a stopped candidate's walks not run failing in the share its walks run failed",
+    "zmp-k64-share": "the walk engine, a new best walked 64 times, its walks not run failing in their share",
+    "zmp-flat-share": "the default on the flat sole",
     "zmp-flat": "the walk engine on the flat sole",
     "zmp-trim05": "the walk engine, trims within +-0.5 deg (searched and judged so)",
     "zmp-gyro-trim05": "the walk engine with the gyro, trims within +-0.5 deg (searched and judged so)",
     "walking": "Eq. 1's 16 coefficients, searched (the default before)",
+    "walking-share": "the same, a stopped candidate's walks not run failing in their share (the default's rule)",
     "gyro": "Eq. 1 with the gyro's four gains",
 }
 ENGINE_NAMES = ("step", "cycle", "CoM height", "foot lift", "ZMP margin", "double support", "trunk pitch")
@@ -200,7 +206,7 @@ def holdout_rule_lines(results: list[dict]) -> list[str]:
     return lines
 
 
-def budget_curve_bullet(rows: list[dict], config: str = "zmp", curve_seeds=(0, 1, 2),
+def budget_curve_bullet(rows: list[dict], config: str, curve_seeds=(0, 1, 2),
                         budgets_asked=(150, 600, 2400, 9600)) -> list[str]:
     """Issue 37's budget curve: the config's held share and perturbed Z_f by budget, on the curve's seeds every
     finished budget has; a budget that has some of them so far, beside the largest finished one on the same seeds;
@@ -247,19 +253,21 @@ def budget_curve_bullet(rows: list[dict], config: str = "zmp", curve_seeds=(0, 1
                     f"{point(full[-1], seeds, named=False)} at {full[-1]} walks (the search took {hours} h).")
     missing = [f"{b} walks seed{'s' * (len(left) > 1)} {', '.join(map(str, left))}" for b in budgets_asked
                if (left := sorted(set(curve_seeds) - seeds_at.get(b, set())))]
-    return [f"- The budget curve (`{config}`, seeds {', '.join(map(str, curve_seeds))}): "
+    which = ", the default" if config == DEFAULT_CONFIG else ", the default before" if config == BEFORE_CONFIG else ""
+    return [f"- The budget curve (`{config}`{which}, seeds {', '.join(map(str, curve_seeds))}): "
             + "; ".join(point(b, curve_seeds) for b in full) + "." + verdict
             + (f" Still to run: {'; '.join(missing)}." if missing else "")]
 
 
-#: The configs that change how racing's stopped candidates are scored or how far racing goes, against `zmp`.
+#: The configs that change how racing's stopped candidates are scored or how far racing goes, against `zmp` (the
+#: rule before): scoring_bullet, and the summary table only for the default among them.
 SCORING_CONFIGS = ("zmp-share", "zmp-k64-share", "zmp-k64")
 
 
 def scoring_bullet(rows: list[dict]) -> list[str]:
-    """How a candidate stopped by racing is scored, and a fourth stage: each config against `zmp` on the seeds it
-    has, at the default's budget (benchmarks/robust.py's `zmp-share`, `zmp-k64-share`, `zmp-k64`)."""
-    base = {r["seed"]: r for r in rows if r["config"] == "zmp" and r["budget"] == DEFAULT_BUDGET}
+    """How a candidate stopped by racing is scored, and a fourth stage: each config against `zmp` (the rule before)
+    on the seeds it has, at the default's budget (benchmarks/robust.py's `zmp-share`, `zmp-k64-share`, `zmp-k64`)."""
+    base = {r["seed"]: r for r in rows if r["config"] == BEFORE_CONFIG and r["budget"] == DEFAULT_BUDGET}
     parts = []
     for config in SCORING_CONFIGS:
         runs = [r for r in rows if r["config"] == config and r["budget"] == DEFAULT_BUDGET and r["seed"] in base]
@@ -285,9 +293,10 @@ def scoring_bullet(rows: list[dict]) -> list[str]:
                      f"{spread([r['verified_feasible_rate'] for r in rerun], 100, '.0f')} % at "
                      f"{spread([r['verified_forward_median_mm'] for r in rerun])} mm, the slower hosts' result "
                      f"bit for bit in {same} of {len(rerun)}")
-    return ["- How a candidate stopped by racing is scored (today: its walks not run count as its nominal walk, so one "
-            "stopped after 4 walks with up to 3 failures, or with K = 64 after 16 with up to 12, carries no chance penalty; "
-            "`share`: they fail in the share its walks run failed), at 600 walks: " + "; ".join(parts)
+    return ["- How a candidate stopped by racing is scored (until 2026-12-25, `zmp`: its walks not run counted as its "
+            "nominal walk, so one stopped after 4 walks with up to 3 failures, or with K = 64 after 16 with up to 12, "
+            "carried no chance penalty; `share`, the default since: they fail in the share its walks run failed), at "
+            f"{DEFAULT_BUDGET} walks: " + "; ".join(parts)
             + ". The `zmp` rows are from the slower hosts, these from the 0.9-1.1 s one (another draw of sao's "
               "BLAS kernels)" + (", but the re-run says the host did not move them" if rerun and same == len(rerun)
                                  else "" if rerun else ", so a new default waits for `zmp` re-run beside them") + "."]
@@ -411,9 +420,11 @@ def without_factor_table(rows: list[dict]) -> list[str]:
 
 
 def section(rows: list[dict]) -> list[str]:
-    held, n = median_of(rows, "zmp", "verified_feasible_rate")
-    survival, _ = median_of(rows, "zmp", "verified_survival_rate")
-    forward, _ = median_of(rows, "zmp", "verified_forward_median_mm")
+    held, n = median_of(rows, DEFAULT_CONFIG, "verified_feasible_rate")
+    survival, _ = median_of(rows, DEFAULT_CONFIG, "verified_survival_rate")
+    forward, _ = median_of(rows, DEFAULT_CONFIG, "verified_forward_median_mm")
+    before, n_before = median_of(rows, BEFORE_CONFIG, "verified_feasible_rate")
+    before_forward, _ = median_of(rows, BEFORE_CONFIG, "verified_forward_median_mm")
     eq1, n_eq1 = median_of(rows, "walking", "verified_feasible_rate")
     eq1_forward, _ = median_of(rows, "walking", "verified_forward_median_mm")
     eq1_gyro, n_eq1_gyro = median_of(rows, "gyro", "verified_feasible_rate")
@@ -425,7 +436,7 @@ def section(rows: list[dict]) -> list[str]:
         (f"{TARGET_SURVIVAL * 100:.0f} % surviving", survival >= TARGET_SURVIVAL, f"{survival * 100:.0f} %"),
         (f"{TARGET_FORWARD_MM:.0f} mm median perturbed Z_f", forward >= TARGET_FORWARD_MM, f"{forward:.1f} mm"))
         if not ok]
-    engine = [r for r in rows if r["config"] == "zmp" and r["budget"] == DEFAULT_BUDGET]
+    engine = [r for r in rows if r["config"] == DEFAULT_CONFIG and r["budget"] == DEFAULT_BUDGET]
     gyro_held, n_gyro = median_of(rows, "zmp-gyro", "verified_feasible_rate")
     gyro_forward, _ = median_of(rows, "zmp-gyro", "verified_forward_median_mm")
     gyro = (f" On a robot with a gyro (`zmp-gyro`, {n_gyro} seeds) the walk engine's results hold "
@@ -437,12 +448,15 @@ def section(rows: list[dict]) -> list[str]:
     out = [HEADING, "",
            f"The walk engine's, so it is the default since 2026-12-23: over {n} seeds at {DEFAULT_BUDGET} walks, sao on "
            f"its seven parameters found gaits that hold on {held * 100:.0f} % of 50 new draws with walking "
-           f"required, at a median perturbed Z_f of {forward:.1f} mm; on Eq. 1's 16 coefficients ({n_eq1} seeds) "
+           f"required, at a median perturbed Z_f of {forward:.1f} mm (`{DEFAULT_CONFIG}`, the default since 2026-12-25; "
+           f"`{BEFORE_CONFIG}`, the rule for a stopped candidate before, {n_before} seeds: {before * 100:.0f} % at "
+           f"{before_forward:.1f} mm); on Eq. 1's 16 coefficients ({n_eq1} seeds) "
            f"{eq1 * 100:.0f} % at {eq1_forward:.1f} mm{eq1_gyro_text}.{gyro} Toed foot, sao, searched at RK4 2.5 ms, chosen among the "
            "top 5 on 15 hold-out draws, judged on 50 new draws (seed 12345) at RK4 1 ms; 2026-12-23..25 (a verify walk "
-           "2.4-2.6 s; the 9600-walk runs and the `zmp-k64`, `zmp-share` and `zmp-flat` runs: 0.9-1.1 s). Median [min - max] over the seeds; each seed: "
-           "[spaces.md](docs/benchmarks/spaces.md).", ""]
-    out += summary_table([r for r in rows if r["config"] not in SCORING_CONFIGS])  # theirs: scoring_bullet
+           "2.4-2.6 s; the 9600-walk runs and the `zmp-k64`, `zmp-flat` and `-share` runs: 0.9-1.1 s). Median [min - max] over the seeds; each seed: "
+           "[spaces.md](docs/benchmarks/spaces.md). Every row but the `-share` ones scored a candidate stopped by "
+           "racing as if its walks not run were its nominal walk, the rule before 2026-12-25.", ""]
+    out += summary_table([r for r in rows if r["config"] == DEFAULT_CONFIG or r["config"] not in SCORING_CONFIGS])
     out += ["",
             "- **Not met** (issue 37's targets for the default): " + ("; ".join(unmet) if unmet else "none") + ".",
             "- What breaks the walk engine's results most (the constraint most of the 50 draws fail): "
@@ -451,13 +465,14 @@ def section(rows: list[dict]) -> list[str]:
             f"{max(100 - 100 * r['verified_survival_rate'] for r in engine):.0f} % of the draws fail the paper's "
             "own constraints (no fall, straight, upright).",
             *without_factor_bullet(rows),
-            *budget_curve_bullet(rows),
+            *budget_curve_bullet(rows, DEFAULT_CONFIG),
+            *budget_curve_bullet(rows, BEFORE_CONFIG),
             *scoring_bullet(rows),
             *own_time_bullet(rows),
             *choice_pointer(),
             "",
             "```sh",
-            ".venv/bin/python benchmarks/robust.py --configs zmp --seeds 0 --budget 600 --draws 50 --workers 2 "
+            f".venv/bin/python benchmarks/robust.py --configs {DEFAULT_CONFIG} --seeds 0 --budget 600 --draws 50 --workers 2 "
             "--out runs/bench-spaces   # one call per config, seed and budget",
             ".venv/bin/python benchmarks/spaces_section.py   # this section and spaces.md from the rows",
             "```",

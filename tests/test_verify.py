@@ -21,10 +21,20 @@ def test_verify_reports_the_model_form_check_and_each_factor():
     assert v["contact_model"]["forward_mm"] == other["forward_mm"]
     assert v["contact_model_change"]["yaw_deg"] == abs(other["yaw_deg"] - v["nominal"]["yaw_deg"])
     assert set(v["by_factor"]) == {"design", "friction", "mass", "delay", "gain", "trim", "backlash", "torque"}
-    assert v["by_factor"][v["weakest_factor"]] == min(v["by_factor"].values())
+    weakest = v["weakest_factor"]
+    assert (weakest == "none") == (min(v["by_factor"].values()) == 1.0)
+    assert weakest == "none" or v["by_factor"][weakest] == min(v["by_factor"].values())
     assert v["push_impulse_survived_ns"] >= 0.0
     if not (v["dt_half_within_tolerance"] and v["contact_model_within_tolerance"]):
         assert v["verdict"] == "fragile"
+
+
+def test_the_weakest_factor_is_the_least_held_and_none_when_every_factor_holds():
+    from gaitopt.verify import weakest_factor
+
+    assert weakest_factor({"design": 0.9, "friction": 0.8, "trim": 0.8}) == "friction"  # the first of a tie
+    assert weakest_factor({"design": 1.0, "friction": 1.0}) == "none"
+    assert weakest_factor({}) == ""
 
 
 def test_perturbations_are_reproducible_by_seed_and_within_their_ranges():

@@ -99,6 +99,15 @@ def _changes(a: dict, b: dict) -> dict:
     return {k: abs(a[k] - b[k]) for k in DT_TOLERANCE}
 
 
+def weakest_factor(by_factor: dict) -> str:
+    """The factor whose one-factor draws hold least often (the first of a tie), "none" when every factor's
+    draws all hold (no factor alone breaks the gait), "" when no factor was checked."""
+    if not by_factor:
+        return ""
+    weakest = min(by_factor, key=by_factor.get)
+    return "none" if by_factor[weakest] >= 1.0 else weakest
+
+
 def _within(changes: dict) -> bool:
     return all(changes[k] <= tol for k, tol in DT_TOLERANCE.items())
 
@@ -202,7 +211,7 @@ def verification(problem: GaitProblem, x, draws: int = VERIFY_DRAWS, seed: int =
     for factor in factors_for(problem):
         factor_runs = _walk_all(problem, x, [only_factor(p, factor) for p in perturbations[:factor_draws]], tick)
         by_factor[factor] = float(np.mean([r["feasible"] for r in factor_runs])) if factor_runs else float("nan")
-    weakest = min(by_factor, key=by_factor.get) if by_factor else ""
+    weakest = weakest_factor(by_factor)
     dt_ok, contact_ok = _within(dt_change), _within(contact_change) and other["feasible"] == nominal["feasible"]
     report = {
         "foot": problem.foot,
