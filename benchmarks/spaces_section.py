@@ -232,7 +232,9 @@ def budget_curve_bullet(rows: list[dict], config: str, curve_seeds=(0, 1, 2),
     flat = next((a for a, b in zip(full, full[1:]) if held[b] - held[a] < HELD_GAIN), None)
     partial = [b for b in seeds_at if b > full[-1]]
     if flat is not None:
-        verdict = (f" The held share stops improving at {flat} walks ({100 * held[flat]:.0f} %, then "
+        later = any(b > full[-1] for b in budgets_asked)  # larger budgets still to run: the verdict is provisional
+        verdict = (f" {'So far the held share gains little past' if later else 'The held share stops improving at'} "
+                   f"{flat} walks ({100 * held[flat]:.0f} %, then "
                    + ", ".join(f"{100 * held[b]:.0f} % at {b}" for b in full if b > flat) + "), while the median "
                    "perturbed Z_f " + ("still grows" if far[full[-1]] - far[flat] >= FORWARD_GAIN_MM else
                                        "does not grow") + f" ({far[flat]:.1f} mm at {flat}, {far[full[-1]]:.1f} mm at "

@@ -204,6 +204,18 @@ def test_out_dir_that_is_a_file_or_cannot_be_created_is_refused(tmp_path):
     assert out.returncode == 2 and "out: cannot create" in out.stderr
 
 
+def test_a_refused_resume_names_each_field_that_differs_with_both_values():
+    from gaitopt.config import RunConfig, identity_differences, load_config
+
+    now = RunConfig().identity()
+    # A run stored before skipped_walks became "share": its identity leaves the field out (its old value).
+    before = load_config(None, {"robust.skipped_walks": "nominal"}).identity()
+    assert identity_differences(before, now) == ["robust.skipped_walks: 'nominal' stored, 'share' now"]
+    flat = load_config(None, {"foot": "flat", "robust.chance": 0.9}).identity()
+    assert identity_differences(now, flat) == ["foot: 'toed' stored, 'flat' now", "robust.chance: 0.8 stored, 0.9 now"]
+    assert identity_differences(now, now) == []
+
+
 def test_example_config_holds_every_option_at_its_default():
     from pathlib import Path
 

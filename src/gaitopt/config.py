@@ -270,6 +270,21 @@ def without_later_defaults(d: dict, prefix: str = "") -> dict:
     return out
 
 
+def identity_differences(stored: dict, now: dict, prefix: str = "") -> list[str]:
+    """Where two run identities (`RunConfig.identity`) differ, each as "dotted.name: STORED stored, NOW now"
+    (pure). A field an identity leaves out holds its LATER_DEFAULTS value, so a run stored before a default
+    changed names the field and both values, not just its table."""
+    out = []
+    for key in sorted(set(stored) | set(now)):
+        path = f"{prefix}.{key}" if prefix else key
+        a, b = stored.get(key, LATER_DEFAULTS.get(path)), now.get(key, LATER_DEFAULTS.get(path))
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += identity_differences(a, b, path)
+        elif a != b:
+            out.append(f"{path}: {a!r} stored, {b!r} now")
+    return out
+
+
 #: |value| limit of each of prior_centre's numbers (deg, or s for the cycle and gyro gains): a
 #: sanity bound; the problem clips the centre into the run's bounds.
 PRIOR_CENTRE_LIMIT = 360.0

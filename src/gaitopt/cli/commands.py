@@ -88,7 +88,7 @@ def register(sub) -> None:
 def _resume_or_start(store, config, force: bool) -> bool:
     """Record the config in a new run, or check it against the stored one. True when resuming."""
     from ..version import __version__
-    from ..config import to_dict
+    from ..config import identity_differences, to_dict
 
     info = store.info()
     if "config" not in info:
@@ -97,9 +97,10 @@ def _resume_or_start(store, config, force: bool) -> bool:
         return False
     stored = info.get("identity", {})
     if stored != config.identity() and not force:
-        diff = sorted(k for k in set(stored) | set(config.identity()) if stored.get(k) != config.identity().get(k))
-        raise InputError(f"out: the run in this directory was made with a different config ({', '.join(diff)} differ); "
-                         "use a new --out, or --force to resume it anyway")
+        diff = identity_differences(stored, config.identity())
+        raise InputError(f"out: the run in this directory was made with a different config ({'; '.join(diff)}); "
+                         "use a new --out, set the stored values in --config to resume it, or --force to resume it "
+                         "under the new one")
     if stored != config.identity():  # --force: the run goes on under the new config, the old one kept beside it
         store.set_info(identity=config.identity(), forced_from=stored)
     store.set_info(config=to_dict(config), resumed=time.time())
