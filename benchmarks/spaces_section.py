@@ -88,6 +88,12 @@ def spread(values, scale: float = 1.0, fmt: str = ".1f") -> str:
     return f"{statistics.median(v):{fmt}} [{min(v):{fmt}} - {max(v):{fmt}}]"
 
 
+def held_at(rows: list[dict], held: str = "held at") -> str:
+    """Rows' verified held share and median perturbed Z_f, "70 [62 - 88] % held at 194.5 [143.5 - 207.6] mm"."""
+    return (f"{spread([r['verified_feasible_rate'] for r in rows], 100, '.0f')} % {held} "
+            f"{spread([r['verified_forward_median_mm'] for r in rows])} mm")
+
+
 def own_share(row: dict) -> float | None:
     """The search's own time (sao's process and the walk engine's planning) over the walks' own, from the CPU
     seconds benchmarks/_runs.py records (None for a row made before it did)."""
@@ -221,9 +227,7 @@ def budget_curve_bullet(rows: list[dict], config: str, curve_seeds=(0, 1, 2),
         return [r for r in runs if r["budget"] == budget and r["seed"] in seeds]
 
     def point(budget, seeds, named=True):
-        rs = at(budget, seeds)
-        return ((f"{budget} walks " if named else "") + f"{spread([r['verified_feasible_rate'] for r in rs], 100, '.0f')}"
-                f" % held at {spread([r['verified_forward_median_mm'] for r in rs])} mm")
+        return (f"{budget} walks " if named else "") + held_at(at(budget, seeds))
 
     held = {b: statistics.median(r["verified_feasible_rate"] for r in at(b, curve_seeds)) for b in full}
     far = {b: statistics.median(r["verified_forward_median_mm"] for r in at(b, curve_seeds)) for b in full}
@@ -279,12 +283,8 @@ def scoring_bullet(rows: list[dict]) -> list[str]:
         ref = [base[s] for s in seeds]
         both = sum(r["verified_feasible_rate"] >= b["verified_feasible_rate"] and
                    r["verified_forward_median_mm"] >= b["verified_forward_median_mm"] for r, b in zip(runs, ref))
-        parts.append(f"`{config}` (seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}) "
-                     f"{spread([r['verified_feasible_rate'] for r in runs], 100, '.0f')} % held at "
-                     f"{spread([r['verified_forward_median_mm'] for r in runs])} mm against `zmp`'s "
-                     f"{spread([b['verified_feasible_rate'] for b in ref], 100, '.0f')} % at "
-                     f"{spread([b['verified_forward_median_mm'] for b in ref])} mm, at least as good on both in "
-                     f"{both} of {len(runs)}")
+        parts.append(f"`{config}` (seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}) {held_at(runs)} "
+                     f"against `zmp`'s {held_at(ref, 'at')}, at least as good on both in {both} of {len(runs)}")
     if not parts:
         return []
     rerun = [r for r in load_rows(RERUN_ROWS) if r["budget"] == DEFAULT_BUDGET] if RERUN_ROWS.exists() else []
@@ -292,9 +292,7 @@ def scoring_bullet(rows: list[dict]) -> list[str]:
     if rerun:
         seeds = [r["seed"] for r in rerun]
         parts.append(f"`zmp` re-run on their host (seed{'s' * (len(seeds) > 1)} {', '.join(map(str, seeds))}) "
-                     f"{spread([r['verified_feasible_rate'] for r in rerun], 100, '.0f')} % at "
-                     f"{spread([r['verified_forward_median_mm'] for r in rerun])} mm, the slower hosts' result "
-                     f"bit for bit in {same} of {len(rerun)}")
+                     f"{held_at(rerun, 'at')}, the slower hosts' result bit for bit in {same} of {len(rerun)}")
     return ["- How a candidate stopped by racing is scored (until 2026-12-25, `zmp`: its walks not run counted as its "
             "nominal walk, so one stopped after 4 walks with up to 3 failures, or with K = 64 after 16 with up to 12, "
             "carried no chance penalty; `share`, the default since: they fail in the share its walks run failed), at "
