@@ -1,6 +1,7 @@
 """The command line as a user meets it: facts, walks, and one-line errors with exit status 2."""
 
 import json
+import math
 import subprocess
 import sys
 
@@ -214,6 +215,19 @@ def test_a_refused_resume_names_each_field_that_differs_with_both_values():
     flat = load_config(None, {"foot": "flat", "robust.chance": 0.9}).identity()
     assert identity_differences(now, flat) == ["foot: 'toed' stored, 'flat' now", "robust.chance: 0.8 stored, 0.9 now"]
     assert identity_differences(now, now) == []
+
+
+def test_the_progress_bar_says_how_close_the_best_is_while_none_is_feasible():
+    from gaitopt.cli.commands import progress_text
+    from gaitopt.optimizers.evaluator import Progress
+
+    base = dict(n_evaluations=3, n_walks=40, budget_walks=600, best_objective=-100.0)
+    assert progress_text(Progress(**base, best_forward_mm=174.5, best_feasible=True, best_walks=16,
+                                  best_walks_feasible_share=0.875)) == "best feasible Z_f 174.5 mm"
+    assert progress_text(Progress(**base, best_forward_mm=math.nan, best_feasible=False, best_walks=16,
+                                  best_walks_feasible_share=0.75)) == \
+        "no feasible gait yet (the best so far held 12 of its 16 walks)"
+    assert progress_text(Progress(**base, best_forward_mm=math.nan, best_feasible=False)) == "no feasible gait yet"
 
 
 def test_example_config_holds_every_option_at_its_default():

@@ -332,6 +332,17 @@ def _after_run(args, config, problem, out: Path, x, feasible: bool) -> dict:
     return extra
 
 
+def progress_text(progress) -> str:
+    """The progress bar's note (pure): the best feasible Z_f, or while none is feasible how many of its walks the
+    best so far held (a robust problem's chance constraint wants a share of them all)."""
+    if math.isfinite(progress.best_forward_mm):
+        return f"best feasible Z_f {progress.best_forward_mm:.1f} mm"
+    if progress.best_walks and progress.best_walks_feasible_share is not None:
+        held = round(progress.best_walks_feasible_share * progress.best_walks)
+        return f"no feasible gait yet (the best so far held {held} of its {progress.best_walks} walks)"
+    return "no feasible gait yet"
+
+
 class _progress_bar:
     """tqdm bar: walks done, best feasible forward distance, ETA."""
 
@@ -343,8 +354,7 @@ class _progress_bar:
 
     def update(self, progress) -> None:
         self.bar.n = progress.n_walks
-        best = progress.best_forward_mm
-        self.bar.set_postfix_str(f"best feasible Z_f {best:.1f} mm" if math.isfinite(best) else "no feasible gait yet")
+        self.bar.set_postfix_str(progress_text(progress))
 
     def close(self) -> None:
         self.bar.close()

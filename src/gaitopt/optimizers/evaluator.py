@@ -81,6 +81,10 @@ class Progress:
     best_forward_mm: float
     best_feasible: bool
     batch: list = field(default_factory=list)
+    #: The best evaluation's walks run and the share of them feasible (a robust problem's; None otherwise, or
+    #: before any evaluation): what the best so far lacks while none is feasible.
+    best_walks: int | None = None
+    best_walks_feasible_share: float | None = None
 
 
 class Evaluator:
@@ -259,6 +263,8 @@ class Evaluator:
             best_forward_mm=float(best.metrics.get("forward_mm", math.nan)) if best and best.feasible else math.nan,
             best_feasible=bool(best and best.feasible),
             batch=list(batch),
+            best_walks=best.metrics.get("n_walks") if best else None,
+            best_walks_feasible_share=best.metrics.get("walks_feasible_share") if best else None,
         )
 
     def _run(self, problem: Problem, xs: list[np.ndarray]) -> list[dict]:
