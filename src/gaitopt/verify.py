@@ -8,7 +8,8 @@ gait is re-simulated
    `simulation.perturbations` (friction 0.4-1.0, link masses, servo gain, torque limit, delay,
    per-servo trim, backlash, design noise), with a fixed seed,
 4. one factor at a time (`by_factor`: each factor's feasible rate over the first
-   `factor_draws` draws, each keeping only that factor, and the factor that breaks the gait most, `weakest_factor`: "none" when none does),
+   `factor_draws` draws, each keeping only that factor, and the factor that breaks the gait most,
+   `weakest_factor`: "none" when none does),
 5. under lateral pushes of growing impulse on the torso: the largest impulse survived, in N*s.
 
 What breaks (`what_breaks`): for every perturbed walk, which constraints fail
