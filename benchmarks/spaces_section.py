@@ -439,8 +439,12 @@ def section(rows: list[dict]) -> list[str]:
     engine = [r for r in rows if r["config"] == DEFAULT_CONFIG and r["budget"] == DEFAULT_BUDGET]
     gyro_held, n_gyro = median_of(rows, "zmp-gyro", "verified_feasible_rate")
     gyro_forward, _ = median_of(rows, "zmp-gyro", "verified_forward_median_mm")
-    gyro = (f" On a robot with a gyro (`zmp-gyro`, {n_gyro} seeds) the walk engine's results hold "
-            f"on {gyro_held * 100:.0f} % at {gyro_forward:.1f} mm." if n_gyro else "")
+    gyro = (f" On a robot with a gyro (`zmp-gyro`, {n_gyro} seeds, the rule before) the walk engine's results hold "
+            f"on {gyro_held * 100:.0f} % at {gyro_forward:.1f} mm" if n_gyro else "")
+    share_held, n_share = median_of(rows, "zmp-gyro-share", "verified_feasible_rate")
+    share_forward, _ = median_of(rows, "zmp-gyro-share", "verified_forward_median_mm")
+    gyro += (f"; under today's rule (`zmp-gyro-share`, {n_share} seeds) on {share_held * 100:.0f} % at "
+             f"{share_forward:.1f} mm" if n_gyro and n_share else "") + ("." if n_gyro else "")
     heading_held, n_heading = median_of(rows, "zmp-heading", "verified_feasible_rate")
     heading_forward, _ = median_of(rows, "zmp-heading", "verified_forward_median_mm")
     gyro += (f" With heading hold as well (`zmp-heading`, {n_heading} seed{'s' * (n_heading > 1)}) "

@@ -249,6 +249,16 @@ def test_example_config_holds_every_option_at_its_default():
     assert keys(tomllib.loads(example.read_text())) == every
 
 
+def test_the_gyro_config_is_the_default_with_the_gyro_and_the_rule_it_was_measured_under():
+    from pathlib import Path
+
+    from gaitopt.config import load_config
+
+    gyro = load_config(Path(__file__).parents[1] / "configs" / "gyro.toml")
+    assert gyro.identity() == load_config(None, {"gait.stabilizer": "gyro", "robust.skipped_walks": "nominal"}).identity()
+    assert gyro.problem("search").skipped_walks == "nominal" and gyro.gait.stabilizer == "gyro"
+
+
 def test_config_file_sets_the_error_a_gait_is_judged_under_only_when_it_has_the_table(tmp_path):
     """`--config` with a `[perturbations]` table judges a gait under that error (a calibrated robot's trims);
     one without it changes the physics and leaves the error the run's own."""
