@@ -234,13 +234,16 @@ def budget_curve_bullet(rows: list[dict], config: str, curve_seeds=(0, 1, 2),
     # Where the curve stops improving: the first budget past which the median held share gains less than
     # HELD_GAIN (a share of 50 draws moves in steps of 2 points, and seeds spread by 10-30).
     flat = next((a for a, b in zip(full, full[1:]) if held[b] - held[a] < HELD_GAIN), None)
+    # A larger budget is asked for only while the last step still improved the held share (issue 37: 9600 walks
+    # if 2400 still improves).
+    needed = [b for b in budgets_asked if b <= full[-1] or held[full[-1]] - held[full[-2]] >= HELD_GAIN]
     partial = [b for b in seeds_at if b > full[-1]]
     if flat is not None:
-        later = any(b > full[-1] for b in budgets_asked)  # larger budgets still to run: the verdict is provisional
+        later = any(b > full[-1] for b in needed)  # larger budgets still to run: the verdict is provisional
         verdict = (f" {'So far the held share gains little past' if later else 'The held share stops improving at'} "
                    f"{flat} walks ({100 * held[flat]:.0f} %, then "
                    + ", ".join(f"{100 * held[b]:.0f} % at {b}" for b in full if b > flat) + "), while the median "
-                   "perturbed Z_f " + ("still grows" if far[full[-1]] - far[flat] >= FORWARD_GAIN_MM else
+                   "perturbed Z_f " + ("is still larger later" if far[full[-1]] - far[flat] >= FORWARD_GAIN_MM else
                                        "does not grow") + f" ({far[flat]:.1f} mm at {flat}, {far[full[-1]]:.1f} mm at "
                    f"{full[-1]}).")
     elif full[-1] >= max(budgets_asked):
@@ -257,8 +260,11 @@ def budget_curve_bullet(rows: list[dict], config: str, curve_seeds=(0, 1, 2),
         hours = ", ".join(f"{r['search_s'] / 3600:.1f}" for r in at(b, seeds))
         verdict += (f" So far at {b} walks, {label}: {point(b, seeds, named=False)}, against "
                     f"{point(full[-1], seeds, named=False)} at {full[-1]} walks (the search took {hours} h).")
-    missing = [f"{b} walks seed{'s' * (len(left) > 1)} {', '.join(map(str, left))}" for b in budgets_asked
+    missing = [f"{b} walks seed{'s' * (len(left) > 1)} {', '.join(map(str, left))}" for b in needed
                if (left := sorted(set(curve_seeds) - seeds_at.get(b, set())))]
+    if not partial and any(b not in needed for b in budgets_asked):
+        verdict += (f" {', '.join(str(b) for b in budgets_asked if b not in needed)} walks not run: "
+                    f"{full[-1]} did not improve on {full[-2]}.")
     which = ", the default" if config == DEFAULT_CONFIG else ", the default before" if config == BEFORE_CONFIG else ""
     return [f"- The budget curve (`{config}`{which}, seeds {', '.join(map(str, curve_seeds))}): "
             + "; ".join(point(b, curve_seeds) for b in full) + "." + verdict
