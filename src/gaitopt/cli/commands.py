@@ -95,14 +95,14 @@ def _resume_or_start(store, config, force: bool) -> bool:
         store.set_info(config=to_dict(config), identity=config.identity(), code_version=__version__,
                        seed=config.seed, method=config.method, created=time.time())
         return False
-    stored = info.get("identity", {})
-    if stored != config.identity() and not force:
-        diff = identity_differences(stored, config.identity())
+    stored, identity = info.get("identity", {}), config.identity()
+    if stored != identity and not force:
+        diff = identity_differences(stored, identity)
         raise InputError(f"out: the run in this directory was made with a different config ({'; '.join(diff)}); "
                          "use a new --out, set the stored values in --config to resume it, or --force to resume it "
                          "under the new one")
-    if stored != config.identity():  # --force: the run goes on under the new config, the old one kept beside it
-        store.set_info(identity=config.identity(), forced_from=stored)
+    if stored != identity:  # --force: the run goes on under the new config, the old one kept beside it
+        store.set_info(identity=identity, forced_from=stored)
     store.set_info(config=to_dict(config), resumed=time.time())
     return True
 
