@@ -1,4 +1,4 @@
-"""What the optimization benchmarks share: one resumable run of sao, then `gaitopt verify` of its best gait."""
+"""What the optimization benchmarks share: one resumable run of a method (sao by default), then `gaitopt verify` of its best gait."""
 
 from __future__ import annotations
 
@@ -60,14 +60,15 @@ def verify_draw_walks(judged, x, draws: int, threads: int, change=None) -> list[
 
 
 def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, workers, draws: int) -> dict:
-    """sao under the config `overrides` (dotted names) into `out` (resumed if there), as `gaitopt optimize`
+    """The config's method (sao unless `overrides` names one) under the config `overrides` (dotted names) into `out`
+    (resumed if there), as `gaitopt optimize`
     does it: the search at the search setting, the result chosen at the verify setting
     (verify.choose_result, cached in the run database), then verified with `draws` new perturbations.
 
     One row: what the run found, the chosen gait's nominal walk at the verify setting and its
     verification, and the wall time of each part (of a resumed run, this call's part: `search_resumed_evaluations`
     were stored before it); with a process pool also the search's CPU seconds:
-    sao's own process (`search_own_cpu_s`) and the walkers (`search_walker_cpu_s`, their start included),
+    the method's own process (`search_own_cpu_s`) and the walkers (`search_walker_cpu_s`, their start included),
     which the machine's load does not inflate as it does walls, and the walk engine's planning inside
     the walkers (`search_plan_s`, its wall time there: under load, more than its CPU time).
     """
@@ -75,16 +76,16 @@ def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, work
     problem, judged = config.problem("search"), config.problem("verify")
     out.mkdir(parents=True, exist_ok=True)
     executor = make_executor(workers)
-    own = isinstance(executor, ProcessPoolExecutor)  # the walks in child processes: their CPU apart from sao's
+    own = isinstance(executor, ProcessPoolExecutor)  # the walks in child processes: their CPU apart from the method's
     start, began_at = time.perf_counter(), time.time()
     own_cpu, child_cpu = cpu_s(), cpu_s(resource.RUSAGE_CHILDREN)
     try:
         with RunDatabase.in_directory(out) as store:
             if "config" not in store.info():  # as `gaitopt optimize` keeps it: report, verify read the run's space
-                store.set_info(config=to_dict(config), identity=config.identity(), seed=seed, method="sao")
+                store.set_info(config=to_dict(config), identity=config.identity(), seed=seed, method=config.method)
             resumed = store.count("ok")  # evaluations stored before this call
-            result = minimize(problem, method="sao", budget=budget, seed=seed, executor=executor, store=store,
-                              options=config.sao, prior=config.prior)
+            result = minimize(problem, method=config.method, budget=budget, seed=seed, executor=executor, store=store,
+                              options=config.method_options(), prior=config.prior)
             search_s = time.perf_counter() - start
             own_cpu = cpu_s() - own_cpu
             executor.shutdown()  # its processes end, so their CPU time is counted
@@ -112,7 +113,7 @@ def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, work
            "search_settings": problem.describe(), "verify_settings": judged.describe(),
            "x": [float(v) for v in chosen["x"]], "search_s": search_s, "choose_s": choose_s,
            "search_resumed_evaluations": resumed}
-    if own:  # CPU s of this call's search (of a resumed run, its last part): sao's process, the walkers, and
+    if own:  # CPU s of this call's search (of a resumed run, its last part): the method's process, the walkers, and
         # the walk engine's planning inside the walkers (its wall time, one plan per candidate walked here)
         plan_s = sum(float((r.metrics or {}).get("plan_s") or 0.0) for r in rows if r.started_at >= began_at)
         row.update(search_own_cpu_s=own_cpu, search_walker_cpu_s=child_cpu, search_plan_s=plan_s)

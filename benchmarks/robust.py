@@ -72,6 +72,9 @@ budget and each chosen and verified as `gaitopt optimize` does it (benchmarks/_r
   engine on a robot whose trims were set to within +-0.5 deg (`[perturbations] trim_deg = 0.5`, searched and
   judged so: another robot than the targets', not comparable with the other rows' shares), `zmp-gyro-trim05`
   that robot with the gyro as well (with exact trims `zmp-gyro`'s results held on 98 %: benchmarks/without_factor.py);
+- `zmp-share-cmaes`, `zmp-share-optuna-tpe`, `zmp-share-de`, `zmp-share-random`, `zmp-share-nevergrad`: today's
+  default problem searched by another method instead of sao (`PEERS`), with the same prior designs offered
+  first, the same walk budget, and its result chosen and verified the same way;
 - `gyro-prior`: `gyro` with its prior designs drawn around the default gait with nonzero gains,
   `GYRO_PRIOR_GAINS_S`: the mean of the gains that `gyro`'s seeds 0 and 1 found, whose results held
   on 64-66 % of new draws, where seeds 2 and 3 ended with gains near 0 and held on 16-24 %. Seeds
@@ -137,6 +140,11 @@ NOMINAL = {"robust.skipped_walks": "nominal"}
 PAPER = {"gait.family": "paper", **NOMINAL}
 #: The walk engine's space as the `zmp` configs were measured on it (`zmp-share` is today's default).
 ENGINE = {"gait.family": "zmp", **NOMINAL}
+#: Today's default problem (config.DEFAULT_SPACE, problem.DEFAULT_SKIPPED_WALKS), named.
+DEFAULT = {**ENGINE, "robust.skipped_walks": "share"}
+#: The peers a researcher would otherwise use, each on today's default problem with the same prior, budget,
+#: choice of the result and verification as sao's `zmp-share` (optimizers.minimize's methods).
+PEERS = ("cmaes", "optuna-tpe", "de", "random", "nevergrad")
 CONFIGS = {
     "walking": PAPER,
     "previous": {**PAPER, "walking.required": False, "robust.stages": [1, 5], "robust.fresh_draws": False,
@@ -164,7 +172,8 @@ CONFIGS = {
     "zmp-chance95": {**ENGINE, "robust.chance": 0.95},
     "zmp-k64": {**ENGINE, "robust.stages": [1, 4, 16, 64]},
     "zmp-k64-share": {**ENGINE, "robust.stages": [1, 4, 16, 64], "robust.skipped_walks": "share"},
-    "zmp-share": {**ENGINE, "robust.skipped_walks": "share"},
+    "zmp-share": DEFAULT,
+    **{f"zmp-share-{method}": {**DEFAULT, "method": method} for method in PEERS},
     "zmp-flat": {**ENGINE, "foot": "flat"},
     "zmp-flat-share": {**ENGINE, "foot": "flat", "robust.skipped_walks": "share"},
     "zmp-gyro-share": {**ENGINE, "gait.stabilizer": "gyro", "robust.skipped_walks": "share"},
@@ -283,7 +292,7 @@ def main() -> None:
     if args.json:
         print(json.dumps({"budget": args.budget, "draws": args.draws, "runs": rows}, default=float))
         return
-    print(f"\nsao, {args.budget} walks per run (config flat: the flat foot, else the toed); verified at the verify setting with {args.draws} new draws")
+    print(f"\nsao (a `-METHOD` config: that method), {args.budget} walks per run (config flat: the flat foot, else the toed); verified at the verify setting with {args.draws} new draws")
     print(f"{'config':11} {'seed':>4} {'Z_f mm':>7} {'steps':>5} {'air':>5} {'slip mm':>7} {'feasible':>8} "
           f"{'verified':>8} {'survived':>8} {'median Z_f':>10} {'contact':>7} {'weakest':>10} {'breaks most':>11} "
           f"{'search s':>8} {'choose s':>8} {'verify s':>8}")

@@ -362,8 +362,11 @@ def choice_pointer() -> list[str]:
 
 
 #: benchmarks/without_factor.py's variants, as the pages name them.
-VARIANT_NAMES = {"without-trim": "no trim error", "without-friction": "nominal friction",
+VARIANT_NAMES = {"without-trim": "no trim error", "without-backlash": "no backlash",
+                 "without-friction": "nominal friction", "without-design": "no command error",
                  "trim-x0.5": "trims within +-0.5 deg"}
+#: The configs whose results were walked with a factor taken away, the default's first.
+WITHOUT_FACTOR_CONFIGS = (DEFAULT_CONFIG, BEFORE_CONFIG, "zmp-gyro")
 
 
 def without_factor_results(rows: list[dict], path: Path = WITHOUT_FACTOR) -> tuple[dict, dict]:
@@ -375,54 +378,71 @@ def without_factor_results(rows: list[dict], path: Path = WITHOUT_FACTOR) -> tup
     return {k: v for k, v in results.items() if k in by_key}, by_key
 
 
-def without_factor_bullet(rows: list[dict]) -> list[str]:
-    """What limits the held share: the rows' median held share on verify's draws as drawn and with trim (or another
-    factor) taken away, the open-loop default's and the gyro's (each seed: spaces.md)."""
+def without_factor_medians(rows: list[dict], config: str) -> tuple[int, dict]:
+    """A config's seeds walked with a factor taken away, and its median held share as drawn ("as drawn") and in
+    each variant that every one of those seeds was walked in."""
     results, by_key = without_factor_results(rows)
+    keys = [k for k in results if by_key[k]["config"] == config]
+    if not keys:
+        return 0, {}
+    variants = [v for v in results[keys[0]] if all(v in results[k] for k in keys)]
+    held = {"as drawn": statistics.median(by_key[k]["verified_feasible_rate"] for k in keys)}
+    held.update({v: statistics.median(results[k][v]["feasible_rate"] for k in keys) for v in variants})
+    return len(keys), held
 
-    def medians(config: str) -> tuple[int, list[str], list[float]]:
-        keys = [k for k in results if by_key[k]["config"] == config]
-        if not keys:
-            return 0, [], []
-        variants = list(results[keys[0]])
-        held = [statistics.median(by_key[k]["verified_feasible_rate"] for k in keys)]
-        held += [statistics.median(results[k][v]["feasible_rate"] for k in keys if v in results[k]) for v in variants]
-        return len(keys), variants, held
 
-    n, variants, held = medians("zmp")
-    if not n:
+def without_factor_bullet(rows: list[dict]) -> list[str]:
+    """What limits the held share: each config's median held share on verify's draws as drawn and with one factor
+    taken away (each seed: spaces.md), the default's first, and the factor whose absence gains it most."""
+    measured = [(config, *without_factor_medians(rows, config)) for config in WITHOUT_FACTOR_CONFIGS]
+    measured = [(config, n, held) for config, n, held in measured if n]
+    if not measured:
         return []
-    n_gyro, _, gyro = medians("zmp-gyro")
-    names = " / ".join(["as drawn"] + [VARIANT_NAMES.get(v, v) for v in variants])
-    shares = lambda v: " / ".join(f"{100 * h:.0f}" for h in v)  # noqa: E731
-    return [f"- What limits the held share is trim. The same results on the same 50 draws, {names}, hold on "
-            f"{shares(held)} % in the median of `zmp`'s {n} seeds"
-            + (f", {shares(gyro)} % of `zmp-gyro`'s {n_gyro}" if n_gyro else "")
-            + " (benchmarks/without_factor.py; each seed: spaces.md). A 1 deg trim of one servo turns a walk by up to "
-            "6.6 deg (benchmarks/trim_sensitivity.py), which an open loop cannot sense ([real-robot.md](docs/real-robot.md): "
-            "which trims to set first)."]
+    config, _, held = measured[0]
+    variants = [v for v in held if v.startswith("without-")]
+    limit = max(variants, key=lambda v: held[v]) if variants else None
+    names = lambda h: " / ".join(VARIANT_NAMES.get(v, v) for v in h)  # noqa: E731
+    shares = lambda h: " / ".join(f"{100 * v:.0f}" for v in h.values())  # noqa: E731
+    parts = [f"`{c}`'s {n} seeds ({names(h)}): {shares(h)} %" for c, n, h in measured]
+    lead = (f"- What limits the held share most is {limit.removeprefix('without-')}: taken away alone, it raises "
+            f"the median of `{config}` from {100 * held['as drawn']:.0f} to {100 * held[limit]:.0f} %, and no other "
+            f"factor taken away alone raises it further. " if limit else "- ")
+    return [lead + "The same results on the same 50 draws, with one factor put back to nominal, hold in the median "
+            "of " + "; of ".join(parts) + " (benchmarks/without_factor.py; each seed: spaces.md). A 1 deg trim of one "
+            "servo turns a walk by up to 6.6 deg (benchmarks/trim_sensitivity.py), which an open loop cannot sense "
+            "([real-robot.md](docs/real-robot.md): which trims to set first)."]
 
 
 def without_factor_table(rows: list[dict]) -> list[str]:
-    """Each row's held share on verify's 50 draws as drawn and with each factor taken away (spaces.md)."""
+    """Each row's held share on verify's 50 draws as drawn and with each factor taken away (spaces.md), with the
+    command of each config's rows."""
     results, by_key = without_factor_results(rows)
     if not results:
         return []
-    variants = list(next(iter(results.values())))
+    variants = list(dict.fromkeys(v for figures in results.values() for v in figures))
     lines = ["## What limits the held share: one factor taken away", "",
              "Each result walked again on the same 50 draws with one factor of error put back to nominal, or the "
-             "drawn trims halved, the rest as drawn (held with walking required; surviving in brackets).", "",
+             "drawn trims halved, the rest as drawn (held with walking required; surviving in brackets; - not "
+             "walked).", "",
              "| row | as drawn | " + " | ".join(VARIANT_NAMES.get(v, v) for v in variants) + " |",
              "| --- | --- | " + " | ".join("---" for _ in variants) + " |"]
-    for k, figures in results.items():
+    commands = {}
+    for k, figures in sorted(results.items(), key=lambda kv: (list(LABELS).index(by_key[kv[0]]["config"]), kv[0])):
         r = by_key[k]
         cells = [f"{100 * r['verified_feasible_rate']:.0f} % ({100 * r['verified_survival_rate']:.0f} %)"]
         cells += [f"{100 * figures[v]['feasible_rate']:.0f} % ({100 * figures[v]['survival_rate']:.0f} %)"
                   if v in figures else "-" for v in variants]
         lines.append(f"| `{r['config']}` seed {r['seed']} | " + " | ".join(cells) + " |")
-    return lines + ["", "```sh", ".venv/bin/python benchmarks/without_factor.py --rows " + " ".join(results)
-                    + " --without trim friction --trim-scales 0.5 --save benchmarks/results/without-factor.json",
-                    "```", ""]
+        walked = tuple(figures)
+        commands.setdefault(walked, []).append(k)
+    lines += ["", "```sh"]
+    for walked, keys in commands.items():
+        without = [v.removeprefix("without-") for v in walked if v.startswith("without-")]
+        scales = [v.removeprefix("trim-x") for v in walked if v.startswith("trim-x")]
+        lines.append(".venv/bin/python benchmarks/without_factor.py --rows " + " ".join(keys)
+                     + " --without " + " ".join(without) + (" --trim-scales " + " ".join(scales) if scales else "")
+                     + " --save benchmarks/results/without-factor.json")
+    return lines + ["```", ""]
 
 
 def section(rows: list[dict]) -> list[str]:

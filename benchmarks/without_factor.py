@@ -14,8 +14,8 @@ every factor drawn.
     .venv/bin/python benchmarks/without_factor.py --rows zmp-b600-s0-d50 --without trim friction --trim-scales 0.5
 
 Each row's walks per variant are kept in `--out` (ROW-VARIANT.json), so a stopped call loses one set;
-`--save benchmarks/results/without-factor.json` writes those reported (BENCHMARKS.md, "Which design space
-holds", reads it).
+`--save benchmarks/results/without-factor.json` adds those reported to the file, row by row, keeping the
+rows of earlier calls (BENCHMARKS.md, "Which design space holds", reads it).
 """
 
 from __future__ import annotations
@@ -102,7 +102,10 @@ def main() -> None:
             print(f"| {key} | {variant} | {100 * r['feasible_rate']:.0f} % | {100 * r['survival_rate']:.0f} % | "
                   f"{r['forward_median_mm']:.1f} | {r['yaw_abs_median_deg']:.2f} | {broke(r['breaks'])} |", flush=True)
     if args.save:
-        Path(args.save).write_text(json.dumps(saved, indent=1) + "\n")
+        save = Path(args.save)
+        kept = json.loads(save.read_text()) if save.exists() else {}
+        kept.update(saved)
+        save.write_text(json.dumps(kept, indent=1) + "\n")
 
 
 if __name__ == "__main__":
