@@ -16,12 +16,11 @@ import json
 import statistics
 from pathlib import Path
 
-from spaces_section import (BENCHMARKS, DEFAULT_BUDGET, DEFAULT_CONFIG, ROWS, breaks_most, load_rows, own_share, spread,
-                            wrap)
+from spaces_section import (BENCHMARKS, DEFAULT_BUDGET, DEFAULT_CONFIG, ROWS, breaks_most, load_rows, own_share,
+                            replace_section, spread, wrap)
 
 METHOD_ROWS = ROWS.parent / "bench-methods-rows.json"
 HEADING = "## Which optimizer on the default?"
-NEXT_HEADING = "## Which optimizer on the paper's objective?"
 #: Where and when the rows were made: sao's with the comparison of the spaces, the others on 2026-12-25, one CPU.
 HOSTS = ("sao's rows on 2026-12-24/25 and 2026-12-25, the others' on 2026-12-25, all on one CPU model (AMD EPYC "
          "with AVX-512; a verify walk 1063-1088 ms, a search walk 488-493 ms, `benchmarks/sim_speed.py`)")
@@ -115,16 +114,8 @@ def section(by_method: dict[str, list[dict]]) -> list[str]:
 
 
 def main() -> None:
-    by_method = load_method_rows()
-    text = BENCHMARKS.read_text()
-    lines = wrap(section(by_method))
-    if HEADING in text:
-        start, end = text.index(HEADING), text.index(NEXT_HEADING)
-        text = text[:start] + lines + text[end:]
-    else:
-        start = text.index(NEXT_HEADING)
-        text = text[:start] + lines + text[start:]
-    BENCHMARKS.write_text(text)
+    lines = wrap(section(load_method_rows()))
+    BENCHMARKS.write_text(replace_section(BENCHMARKS.read_text(), HEADING, lines))
     print(lines)
 
 

@@ -35,7 +35,6 @@ RERUN_ROWS = ROOT / "benchmarks" / "results" / "bench-spaces-rerun-rows.json"
 #: benchmarks/without_factor.py's results: the rows' results on verify's draws with one factor taken away.
 WITHOUT_FACTOR = ROOT / "benchmarks" / "results" / "without-factor.json"
 HEADING = "## Which design space holds: Eq. 1's coefficients or the ZMP walk engine's parameters?"
-NEXT_HEADING = "## Is the slip rule right?"
 #: Issue 37's targets for the default (median of seeds 0-4 at the demo's budget, 50 new draws).
 TARGET_HELD, TARGET_SURVIVAL, TARGET_FORWARD_MM = 0.95, 0.98, 200.0
 DEFAULT_BUDGET = 600
@@ -609,11 +608,16 @@ def wrap(lines: list[str], width: int = 115) -> str:
     return "\n".join(out) + "\n"
 
 
+def replace_section(text: str, heading: str, body: str) -> str:
+    """`text` (a page) with its section under `heading` (to the next "## " heading, or the end) replaced by `body`."""
+    start = text.index(heading + "\n")
+    end = text.find("\n## ", start)
+    return text[:start] + body + (text[end + 1:] if end >= 0 else "")
+
+
 def main() -> None:
     rows = load_rows()
-    text = BENCHMARKS.read_text()
-    start, end = text.index(HEADING), text.index(NEXT_HEADING)
-    BENCHMARKS.write_text(text[:start] + wrap(section(rows)) + text[end:])
+    BENCHMARKS.write_text(replace_section(BENCHMARKS.read_text(), HEADING, wrap(section(rows))))
     PER_SEED.write_text(wrap(per_seed_page(rows)))
     front_figure(rows)
     print(wrap(section(rows)))
