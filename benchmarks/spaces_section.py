@@ -444,43 +444,48 @@ def without_factor_table(rows: list[dict]) -> list[str]:
     return lines + ["```", ""]
 
 
+def held_text(rows: list[dict], config: str) -> tuple[str, int]:
+    """A config's median held share and median perturbed Z_f at the demo's budget, "86 % at 238.7 mm" ("" for a
+    config with no rows), and its number of seeds."""
+    held, n = median_of(rows, config, "verified_feasible_rate")
+    forward, _ = median_of(rows, config, "verified_forward_median_mm")
+    return (f"{held * 100:.0f} % at {forward:.1f} mm" if n else ""), n
+
+
+def seeds_text(n: int) -> str:
+    return f"{n} seed{'s' * (n > 1)}"
+
+
 def section(rows: list[dict]) -> list[str]:
     held, n = median_of(rows, DEFAULT_CONFIG, "verified_feasible_rate")
     survival, _ = median_of(rows, DEFAULT_CONFIG, "verified_survival_rate")
     forward, _ = median_of(rows, DEFAULT_CONFIG, "verified_forward_median_mm")
-    before, n_before = median_of(rows, BEFORE_CONFIG, "verified_feasible_rate")
-    before_forward, _ = median_of(rows, BEFORE_CONFIG, "verified_forward_median_mm")
-    eq1, n_eq1 = median_of(rows, "walking", "verified_feasible_rate")
-    eq1_forward, _ = median_of(rows, "walking", "verified_forward_median_mm")
-    eq1_gyro, n_eq1_gyro = median_of(rows, "gyro", "verified_feasible_rate")
-    eq1_gyro_forward, _ = median_of(rows, "gyro", "verified_forward_median_mm")
-    eq1_gyro_text = (f", with the gyro (`gyro`, {n_eq1_gyro} seed{'s' * (n_eq1_gyro > 1)}) {eq1_gyro * 100:.0f} % at "
-                     f"{eq1_gyro_forward:.1f} mm" if n_eq1_gyro else "")
+    before, n_before = held_text(rows, BEFORE_CONFIG)
+    eq1, n_eq1 = held_text(rows, "walking")
+    eq1_share, n_eq1_share = held_text(rows, "walking-share")
+    eq1_gyro, n_eq1_gyro = held_text(rows, "gyro")
+    eq1_text = (f"on Eq. 1's 16 coefficients ({seeds_text(n_eq1)}) {eq1}"
+                + (f" (under today's rule, `walking-share`, {seeds_text(n_eq1_share)}: {eq1_share})" if n_eq1_share else "")
+                + (f", with the gyro (`gyro`, {seeds_text(n_eq1_gyro)}) {eq1_gyro}" if n_eq1_gyro else ""))
     unmet = [f"{what} (median {got})" for what, ok, got in (
         (f"{TARGET_HELD * 100:.0f} % held", held >= TARGET_HELD, f"{held * 100:.0f} %"),
         (f"{TARGET_SURVIVAL * 100:.0f} % surviving", survival >= TARGET_SURVIVAL, f"{survival * 100:.0f} %"),
         (f"{TARGET_FORWARD_MM:.0f} mm median perturbed Z_f", forward >= TARGET_FORWARD_MM, f"{forward:.1f} mm"))
         if not ok]
     engine = [r for r in rows if r["config"] == DEFAULT_CONFIG and r["budget"] == DEFAULT_BUDGET]
-    gyro_held, n_gyro = median_of(rows, "zmp-gyro", "verified_feasible_rate")
-    gyro_forward, _ = median_of(rows, "zmp-gyro", "verified_forward_median_mm")
-    gyro = (f" On a robot with a gyro (`zmp-gyro`, {n_gyro} seeds, the rule before) the walk engine's results hold "
-            f"on {gyro_held * 100:.0f} % at {gyro_forward:.1f} mm" if n_gyro else "")
-    share_held, n_share = median_of(rows, "zmp-gyro-share", "verified_feasible_rate")
-    share_forward, _ = median_of(rows, "zmp-gyro-share", "verified_forward_median_mm")
-    gyro += (f"; under today's rule (`zmp-gyro-share`, {n_share} seeds) on {share_held * 100:.0f} % at "
-             f"{share_forward:.1f} mm" if n_gyro and n_share else "") + ("." if n_gyro else "")
-    heading_held, n_heading = median_of(rows, "zmp-heading", "verified_feasible_rate")
-    heading_forward, _ = median_of(rows, "zmp-heading", "verified_forward_median_mm")
-    gyro += (f" With heading hold as well (`zmp-heading`, {n_heading} seed{'s' * (n_heading > 1)}) "
-             f"on {heading_held * 100:.0f} % at {heading_forward:.1f} mm." if n_heading else "")
+    gyro_nominal, n_gyro = held_text(rows, "zmp-gyro")
+    gyro_share, n_share = held_text(rows, "zmp-gyro-share")
+    heading, n_heading = held_text(rows, "zmp-heading")
+    gyro = ((f" On a robot with a gyro (`zmp-gyro`, {n_gyro} seeds, the rule before) the walk engine's results hold "
+             f"on {gyro_nominal}" + (f"; under today's rule (`zmp-gyro-share`, {n_share} seeds) on {gyro_share}"
+                                     if n_share else "") + ".") if n_gyro else "")
+    gyro += (f" With heading hold as well (`zmp-heading`, {seeds_text(n_heading)}) on {heading}." if n_heading else "")
     out = [HEADING, "",
            f"The walk engine's, so it is the default since 2026-12-23: over {n} seeds at {DEFAULT_BUDGET} walks, sao on "
            f"its seven parameters found gaits that hold on {held * 100:.0f} % of 50 new draws with walking "
            f"required, at a median perturbed Z_f of {forward:.1f} mm (`{DEFAULT_CONFIG}`, the default since 2026-12-25; "
-           f"`{BEFORE_CONFIG}`, the rule for a stopped candidate before, {n_before} seeds: {before * 100:.0f} % at "
-           f"{before_forward:.1f} mm); on Eq. 1's 16 coefficients ({n_eq1} seeds) "
-           f"{eq1 * 100:.0f} % at {eq1_forward:.1f} mm{eq1_gyro_text}.{gyro} Toed foot, sao, searched at RK4 2.5 ms, chosen among the "
+           f"`{BEFORE_CONFIG}`, the rule for a stopped candidate before, {n_before} seeds: {before}); "
+           f"{eq1_text}.{gyro} Toed foot, sao, searched at RK4 2.5 ms, chosen among the "
            "top 5 on 15 hold-out draws, judged on 50 new draws (seed 12345) at RK4 1 ms; 2026-12-23..25 (a verify walk "
            "2.4-2.6 s; the 9600-walk runs and the `zmp-k64`, `zmp-flat` and `-share` runs: 0.9-1.1 s). Median [min - max] over the seeds; each seed: "
            "[spaces.md](docs/benchmarks/spaces.md). Every row but the `-share` ones scored a candidate stopped by "

@@ -43,7 +43,8 @@ SEARCH_SETTINGS = SimSettings(timestep_s=0.0025)
 MAX_BUDGET = 1_000_000
 #: The default design space: the ZMP walk engine's parameters, open loop (zmp.space), chosen by
 #: benchmarks/robust.py (BENCHMARKS.md, "Which design space holds"): at the demo's budget its results
-#: held on 62-82 % of 50 new draws with walking required (seeds 0-4), Eq. 1's on 18-36 %.
+#: held on 62-82 % of 50 new draws with walking required (seeds 0-4), Eq. 1's on 18-36 %, under the same
+#: rules; under today's rule for racing's stopped candidates (`zmp-share`, 2026-12-25) on 68-78 %.
 DEFAULT_SPACE = ZmpSpace()
 #: Options only Eq. 1's space has, each at its off value: a `[gait]` table without `family` that turns
 #: one on is Eq. 1's (as is a run of the paper's objective, defined on Eq. 1: `load_config`).
