@@ -1,4 +1,5 @@
-"""What the optimization benchmarks share: one resumable run of a method (sao by default), then `gaitopt verify` of its best gait."""
+"""What the optimization benchmarks share: one resumable run of a method (sao by default), then `gaitopt verify`
+of its best gait."""
 
 from __future__ import annotations
 
@@ -60,10 +61,10 @@ def verify_draw_walks(judged, x, draws: int, threads: int, change=None) -> list[
 
 
 def optimize_and_verify(out: Path, overrides: dict, seed: int, budget: int, workers, draws: int) -> dict:
-    """The config's method (sao unless `overrides` names one) under the config `overrides` (dotted names) into `out`
-    (resumed if there), as `gaitopt optimize`
-    does it: the search at the search setting, the result chosen at the verify setting
-    (verify.choose_result, cached in the run database), then verified with `draws` new perturbations.
+    """The config's method (sao unless `overrides` names one) under the config `overrides` (dotted names) into
+    `out` (resumed if there), as `gaitopt optimize` does it: the search at the search setting, the result chosen
+    at the verify setting (verify.choose_result, cached in the run database), then verified with `draws` new
+    perturbations.
 
     One row: what the run found, the chosen gait's nominal walk at the verify setting and its
     verification, and the wall time of each part (of a resumed run, this call's part: `search_resumed_evaluations`
