@@ -94,6 +94,9 @@ def section(by_method: dict[str, list[dict]]) -> list[str]:
             f"hold{'s' * (' and ' not in held)} most often in the median ({100 * held_share:.0f} %)"
             + (f" and walk{'s' * (' and ' not in far)} furthest ({far_mm:.1f} mm)" if far == held else
                f"; {far} walk{'s' * (' and ' not in far)} furthest ({far_mm:.1f} mm)"))
+    lead += (" (the medians over those seeds, held: " + ", ".join(
+        f"{m} {100 * median(m, 'verified_feasible_rate'):.0f} %" for m in by_method) + "; perturbed Z_f: " + ", ".join(
+        f"{m} {median(m, 'verified_forward_median_mm'):.1f} mm" for m in by_method) + ")")
     peers = [m for m in by_method if m != "sao"]
     commands = [f".venv/bin/python benchmarks/robust.py --configs {DEFAULT_CONFIG}-{m} --seeds 0 --budget "
                 f"{DEFAULT_BUDGET} --draws 50 --workers 2 --out runs/bench-methods   # one call per method and seed"
