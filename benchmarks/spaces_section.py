@@ -37,6 +37,8 @@ WITHOUT_FACTOR = ROOT / "benchmarks" / "results" / "without-factor.json"
 HEADING = "## Which design space holds: Eq. 1's coefficients or the ZMP walk engine's parameters?"
 #: Issue 37's targets for the default (median of seeds 0-4 at the demo's budget, 50 new draws).
 TARGET_HELD, TARGET_SURVIVAL, TARGET_FORWARD_MM = 0.95, 0.98, 200.0
+#: ... and the largest lateral push its results survive, N*s (the median of the seeds).
+TARGET_PUSH_NS = 0.6
 DEFAULT_BUDGET = 600
 #: The default's config (benchmarks/robust.py), and the one it replaced on 2026-12-25 (a stopped candidate's
 #: walks not run counted as its nominal walk), whose seeds most of the other rows were measured beside.
@@ -467,11 +469,21 @@ def section(rows: list[dict]) -> list[str]:
     eq1_text = (f"on Eq. 1's 16 coefficients ({seeds_text(n_eq1)}) {eq1}"
                 + (f" (under today's rule, `walking-share`, {seeds_text(n_eq1_share)}: {eq1_share})" if n_eq1_share else "")
                 + (f", with the gyro (`gyro`, {seeds_text(n_eq1_gyro)}) {eq1_gyro}" if n_eq1_gyro else ""))
-    unmet = [f"{what} (median {got})" for what, ok, got in (
-        (f"{TARGET_HELD * 100:.0f} % held", held >= TARGET_HELD, f"{held * 100:.0f} %"),
-        (f"{TARGET_SURVIVAL * 100:.0f} % surviving", survival >= TARGET_SURVIVAL, f"{survival * 100:.0f} %"),
-        (f"{TARGET_FORWARD_MM:.0f} mm median perturbed Z_f", forward >= TARGET_FORWARD_MM, f"{forward:.1f} mm"))
-        if not ok]
+    push, _ = median_of(rows, DEFAULT_CONFIG, "push_ns")
+    stock, n_stock = median_of(rows, "zmp-default", "verified_feasible_rate")
+    stock_forward, _ = median_of(rows, "zmp-default", "verified_forward_median_mm")
+    targets = [
+        (f"{TARGET_HELD * 100:.0f} % held", held >= TARGET_HELD, f"median {held * 100:.0f} %"),
+        (f"{TARGET_SURVIVAL * 100:.0f} % surviving", survival >= TARGET_SURVIVAL, f"median {survival * 100:.0f} %"),
+        (f"{TARGET_FORWARD_MM:.0f} mm median perturbed Z_f", forward >= TARGET_FORWARD_MM, f"median {forward:.1f} mm"),
+        (f"a {TARGET_PUSH_NS:.1f} N*s push", push >= TARGET_PUSH_NS, f"median {push:.1f} N*s"),
+        (f"both axes past the hand-set walk's {HAND_SET_HELD * 100:.0f} % at {HAND_SET_FORWARD_MM:.1f} mm",
+         held > HAND_SET_HELD and forward > HAND_SET_FORWARD_MM, f"{held * 100:.0f} % at {forward:.1f} mm")]
+    if n_stock:
+        targets.append((f"both axes past placo's default walk's {stock * 100:.0f} % at {stock_forward:.1f} mm",
+                        held > stock and forward > stock_forward, f"{held * 100:.0f} % at {forward:.1f} mm"))
+    unmet = [f"{what} ({got})" for what, ok, got in targets if not ok]
+    met = [f"{what} ({got})" for what, ok, got in targets if ok]
     engine = [r for r in rows if r["config"] == DEFAULT_CONFIG and r["budget"] == DEFAULT_BUDGET]
     gyro_nominal, n_gyro = held_text(rows, "zmp-gyro")
     gyro_share, n_share = held_text(rows, "zmp-gyro-share")
@@ -492,7 +504,8 @@ def section(rows: list[dict]) -> list[str]:
            "racing as if its walks not run were its nominal walk, the rule before 2026-12-25.", ""]
     out += summary_table([r for r in rows if r["config"] == DEFAULT_CONFIG or r["config"] not in SCORING_CONFIGS])
     out += ["",
-            "- **Not met** (issue 37's targets for the default): " + ("; ".join(unmet) if unmet else "none") + ".",
+            "- **Not met** (issue 37's targets for the default): " + ("; ".join(unmet) if unmet else "none") + ". "
+            "**Met:** " + ("; ".join(met) if met else "none") + ".",
             "- What breaks the walk engine's results most (the constraint most of the 50 draws fail): "
             + ", ".join(f"{name} in {count} seeds" for name, count in most_broken(engine)) + "; "
             f"{min(100 - 100 * r['verified_survival_rate'] for r in engine):.0f}-"
