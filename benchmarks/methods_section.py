@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import statistics
-from pathlib import Path
 
 from spaces_section import (BENCHMARKS, DEFAULT_BUDGET, DEFAULT_CONFIG, ROWS, breaks_most, load_rows, own_share,
                             replace_section, spread, wrap)
