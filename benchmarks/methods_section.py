@@ -89,8 +89,15 @@ def section(by_method: dict[str, list[dict]]) -> list[str]:
 
     held, held_share = first("verified_feasible_rate")
     far, far_mm = first("verified_forward_median_mm")
+    def held_range(method):
+        shares = [r["verified_feasible_rate"] for r in by_method[method] if r["seed"] in seeds]
+        return min(shares), max(shares)
+
+    leaders = held.split(" and ")
+    overlap = any(held_range(m)[1] >= min(held_range(t)[0] for t in leaders) for m in by_method if m not in leaders)
     lead = (f"over the seeds every method ran ({', '.join(map(str, seeds))}), {held} "
-            f"hold{'s' * (' and ' not in held)} most often in the median ({100 * held_share:.0f} %)"
+            f"hold{'s' * (len(leaders) == 1)} most often in the median ({100 * held_share:.0f} %)"
+            + (", but not clearly: the other methods' ranges reach into its own" if overlap else "")
             + (f" and walk{'s' * (' and ' not in far)} furthest ({far_mm:.1f} mm)" if far == held else
                f"; {far} walk{'s' * (' and ' not in far)} furthest ({far_mm:.1f} mm)"))
     lead += (" (the medians over those seeds, held: " + ", ".join(
