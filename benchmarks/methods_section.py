@@ -118,8 +118,8 @@ def section(by_method: dict[str, list[dict]]) -> list[str]:
             "```sh", *commands, ".venv/bin/python benchmarks/methods_section.py   # this section from the rows", "```",
             "",
             "Results: `benchmarks/results/bench-methods-rows.json` (copy it to `runs/bench-methods/rows.json` to "
-            "resume). The same question on Eq. 1's space under an earlier default: \"Which optimizer on Eq. 1's "
-            "robust problem?\" below.", ""]
+            "resume). The same question on Eq. 1's space under an earlier default: [eq1.md](docs/benchmarks/eq1.md), "
+            "\"Which optimizer on Eq. 1's robust problem?\".", ""]
 
 
 def main() -> None:
