@@ -32,7 +32,7 @@ def method_of(row: dict) -> str:
 
 def load_method_rows() -> dict[str, list[dict]]:
     """Each method's rows at the demo's budget, by method, sao first, each method's by seed."""
-    rows = [r for r in load_rows(ROWS) if r["config"] == DEFAULT_CONFIG and r["budget"] == DEFAULT_BUDGET]
+    rows = [r for r in load_rows(ROWS) if r["config"] == DEFAULT_CONFIG]
     if METHOD_ROWS.exists():
         for key, row in json.loads(METHOD_ROWS.read_text()).items():
             if row["config"] != DEFAULT_CONFIG:

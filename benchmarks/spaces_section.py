@@ -379,10 +379,9 @@ def without_factor_results(rows: list[dict], path: Path = WITHOUT_FACTOR) -> tup
     return {k: v for k, v in results.items() if k in by_key}, by_key
 
 
-def without_factor_medians(rows: list[dict], config: str) -> tuple[int, dict]:
-    """A config's seeds walked with a factor taken away, and its median held share as drawn ("as drawn") and in
-    each variant that every one of those seeds was walked in."""
-    results, by_key = without_factor_results(rows)
+def without_factor_medians(results: dict, by_key: dict, config: str) -> tuple[int, dict]:
+    """A config's seeds walked with a factor taken away (`without_factor_results`), and its median held share as
+    drawn ("as drawn") and in each variant that every one of those seeds was walked in."""
     keys = [k for k in results if by_key[k]["config"] == config]
     if not keys:
         return 0, {}
@@ -395,7 +394,8 @@ def without_factor_medians(rows: list[dict], config: str) -> tuple[int, dict]:
 def without_factor_bullet(rows: list[dict]) -> list[str]:
     """What limits the held share: each config's median held share on verify's draws as drawn and with one factor
     taken away (each seed: spaces.md), the default's first, and the factor whose absence gains it most."""
-    measured = [(config, *without_factor_medians(rows, config)) for config in WITHOUT_FACTOR_CONFIGS]
+    results, by_key = without_factor_results(rows)
+    measured = [(config, *without_factor_medians(results, by_key, config)) for config in WITHOUT_FACTOR_CONFIGS]
     measured = [(config, n, held) for config, n, held in measured if n]
     if not measured:
         return []
